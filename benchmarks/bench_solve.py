@@ -1,0 +1,81 @@
+"""Benchmark: the solve at full resolution (conjugate domain and circular-spline tooth).
+
+Prints a table of medians over repeated runs in one process (imports excluded,
+reported separately). Not a test: these machines are shared and noisy.
+
+    python benchmarks/bench_solve.py [--repeat N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=21)
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    import numpy as np
+
+    from hdgear.design import default_design
+    from hdgear.geometry.circular_spline import build_flank
+    from hdgear.geometry.envelope import Envelope
+    from hdgear.geometry.neutral import Kinematics
+    from hdgear.geometry.tooth import DoubleArcTooth
+    t_import = time.perf_counter() - t0
+
+    designs = {
+        "wei2025 160/162": default_design(),
+        "m0.4 200/202": default_design().with_changes(name="fine", gear={"module": 0.4, "z_flex": 200, "z_circ": 202},
+                                                      flexspline={"d": 0.45}),
+        "m1 60/62": default_design().with_changes(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
+                                                  tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0},
+                                                  wave={"w0_coef": 1.0}),
+    }
+    print(f"imports (numpy, scipy, hdgear): {t_import * 1e3:.0f} ms\n")
+    print(f"{'design':<18} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
+          f"{'CS outline':>11} {'roots':>6}   (median of {args.repeat}, ms)")
+    for name, d in designs.items():
+        dv = d.derived
+        rows = {k: [] for k in ("kin", "dom", "flank", "total", "outline")}
+        for _ in range(args.repeat):
+            a = time.perf_counter()
+            tooth = DoubleArcTooth.from_design(d)
+            kin = Kinematics(d)
+            env = Envelope(tooth, kin)
+            b = time.perf_counter()
+            dom = env.domain(n_s=400, r_clip=dv.r_add_circ)
+            c = time.perf_counter()
+            flank = build_flank(env, dom, dv.r_add_circ, dv.r_ded_circ, np.pi / d.gear.z_circ)
+            e = time.perf_counter()
+            from hdgear.geometry.gears import circular_spline_outline
+            circular_spline_outline(flank, d.gear.z_circ)
+            f = time.perf_counter()
+            rows["kin"].append(b - a)
+            rows["dom"].append(c - b)
+            rows["flank"].append(e - c)
+            rows["total"].append(e - a)
+            rows["outline"].append(f - e)
+        med = {k: statistics.median(v) * 1e3 for k, v in rows.items()}
+        n_roots = sum(br.s.size for br in dom.branches)
+        print(f"{name:<18} {med['kin']:>10.1f} {med['dom']:>10.1f} {med['flank']:>10.1f} {med['total']:>10.1f} "
+              f"{med['outline']:>11.1f} {n_roots:>6}")
+    # whole CLI process, cold, for reference
+    runs = []
+    for _ in range(3):
+        a = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "hdgear", "conjugate", "--json"], check=True,
+                       stdout=subprocess.DEVNULL)
+        runs.append(time.perf_counter() - a)
+    print(f"\n`hdgear conjugate --json`, whole process (median of 3): {statistics.median(runs) * 1e3:.0f} ms")
+    print("goal: solve < 100 ms for the default design; an existing open-source tool: ~4.7 s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""Part dimensions: defaults derived from the gear size, and their validation.
+
+The defaults follow the proportions of commercial cup-type drives, scaled by the
+flexspline's pitch diameter D = m·Zr (for the paper's design D = 63.3 mm):
+
+| value                            | default                                      |
+|----------------------------------|----------------------------------------------|
+| tooth width (flexspline, CS, WG) | 0.12·D, rounded to 0.5 mm, at least 3 mm      |
+| cup length                       | 0.6·D                                        |
+| cup wall                         | d (the wall under the teeth)                 |
+| diaphragm thickness              | max(2.5·d, 0.6 mm)                           |
+| hub diameter / length            | 0.40·D / 0.08·D                              |
+| hub bore                         | 0.15·D                                       |
+| hub bolts                        | 8 × (0.045·D) on the hub's mid circle         |
+| CS outer diameter                | CS root diameter + 2·max(0.12·D, 4 mm)       |
+| CS bolts                         | 12 × (0.045·D) midway between root and rim    |
+| bearing radial section           | 0.06·D                                       |
+| WG bore                          | 0.25·D                                       |
+
+Every value can be overridden in the design file; combinations that cannot be
+built (a bolt hole into the teeth, a bore wider than its hub) are refused.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from .errors import DesignError
+
+if TYPE_CHECKING:
+    from .design import Design
+
+__all__ = ["resolve", "validate"]
+
+
+def _round(x: float, step: float = 0.1) -> float:
+    return round(round(x / step) * step, 6)
+
+
+def resolve(design: "Design") -> dict[str, dict[str, Any]]:
+    """Every optional part dimension as it will be built, keyed by TOML section."""
+    dv = design.derived
+    D = 2.0 * dv.r_pitch_flex
+    fs, cs, wg = design.flexspline, design.circular_spline, design.wave
+    pick = lambda v, default: default if v is None else v  # noqa: E731
+
+    width = pick(fs.width, max(3.0, round(0.12 * D * 2.0) / 2.0))
+    hub_d = pick(fs.hub_diameter, _round(0.40 * D))
+    bore = pick(fs.bore_diameter, _round(0.15 * D))
+    fs_vals = {
+        "width": width,
+        "cup_length": pick(fs.cup_length, _round(0.6 * D)),
+        "wall": pick(fs.wall, fs.d),
+        "diaphragm_thickness": pick(fs.diaphragm_thickness, _round(max(2.5 * fs.d, 0.6), 0.05)),
+        "hub_diameter": hub_d,
+        "hub_length": pick(fs.hub_length, _round(0.08 * D)),
+        "bore_diameter": bore,
+        "bolt_count": pick(fs.bolt_count, 8),
+        "bolt_diameter": pick(fs.bolt_diameter, _round(0.045 * D)),
+        "bolt_circle_diameter": pick(fs.bolt_circle_diameter, _round((hub_d + bore) / 2.0)),
+    }
+    r_root_cs = dv.r_ded_circ
+    outer = pick(cs.outer_diameter, _round(2.0 * r_root_cs + 2.0 * max(0.12 * D, 4.0)))
+    cs_vals = {
+        "width": pick(cs.width, width),
+        "outer_diameter": outer,
+        "bolt_count": pick(cs.bolt_count, 12),
+        "bolt_diameter": pick(cs.bolt_diameter, _round(0.045 * D)),
+        "bolt_circle_diameter": pick(cs.bolt_circle_diameter, _round(r_root_cs + outer / 2.0)),
+    }
+    wg_vals = {
+        "bearing_section": pick(wg.bearing_section, _round(0.06 * D)),
+        "width": pick(wg.width, width),
+        "bore_diameter": pick(wg.bore_diameter, _round(0.25 * D)),
+    }
+    return {"flexspline": fs_vals, "circular_spline": cs_vals, "wave": wg_vals}
+
+
+def validate(design: "Design") -> None:
+    """Refuse part dimensions that cannot be built; raise DesignError naming the key."""
+    v = resolve(design)
+    fs, cs, wg = v["flexspline"], v["circular_spline"], v["wave"]
+    dv = design.derived
+    for section, table in v.items():
+        for key, value in table.items():
+            if key == "bolt_count":
+                if value < 0:
+                    raise DesignError(f"{section}.{key}", value, "must be zero or more")
+            elif not value > 0.0:
+                raise DesignError(f"{section}.{key}", value, "must be positive")
+    r_inner = dv.r_inner_flex
+    if fs["wall"] > dv.r_root_flex - r_inner + dv.hf + dv.ha:
+        raise DesignError("flexspline.wall", fs["wall"], "is thicker than the toothed rim")
+    if fs["cup_length"] < fs["width"] + fs["diaphragm_thickness"]:
+        raise DesignError("flexspline.cup_length", fs["cup_length"],
+                          f"must be at least width + diaphragm_thickness = "
+                          f"{fs['width'] + fs['diaphragm_thickness']:.4g} mm")
+    if fs["hub_diameter"] >= 2.0 * r_inner:
+        raise DesignError("flexspline.hub_diameter", fs["hub_diameter"],
+                          f"must be smaller than the cup's inner diameter {2 * r_inner:.4g} mm")
+    if fs["bore_diameter"] >= fs["hub_diameter"]:
+        raise DesignError("flexspline.bore_diameter", fs["bore_diameter"],
+                          f"must be smaller than hub_diameter {fs['hub_diameter']:.4g} mm")
+    _bolts("flexspline", fs, fs["bore_diameter"] / 2.0, fs["hub_diameter"] / 2.0, "the bore", "the hub's rim")
+    if cs["outer_diameter"] <= 2.0 * dv.r_ded_circ:
+        raise DesignError("circular_spline.outer_diameter", cs["outer_diameter"],
+                          f"must exceed the root diameter {2 * dv.r_ded_circ:.4g} mm")
+    _bolts("circular_spline", cs, dv.r_ded_circ, cs["outer_diameter"] / 2.0, "the teeth", "the outer rim")
+    r_plug = dv.b - design.flexspline.d / 2.0 - wg["bearing_section"]
+    if r_plug <= 0.0:
+        raise DesignError("wave.bearing_section", wg["bearing_section"],
+                          "leaves no wave-generator plug inside the flexspline")
+    if wg["bore_diameter"] / 2.0 >= r_plug - 0.5:
+        raise DesignError("wave.bore_diameter", wg["bore_diameter"],
+                          f"leaves less than 0.5 mm of plug on the minor axis (plug radius {r_plug:.4g} mm)")
+
+
+def _bolts(section: str, t: dict, r_in: float, r_out: float, inner: str, outer: str) -> None:
+    if t["bolt_count"] == 0:
+        return
+    r_c, r_h = t["bolt_circle_diameter"] / 2.0, t["bolt_diameter"] / 2.0
+    if r_c - r_h <= r_in + 0.2:
+        raise DesignError(f"{section}.bolt_circle_diameter", t["bolt_circle_diameter"],
+                          f"bolt holes of diameter {t['bolt_diameter']:.4g} mm cut into {inner} (radius {r_in:.4g} mm)")
+    if r_c + r_h >= r_out - 0.2:
+        raise DesignError(f"{section}.bolt_circle_diameter", t["bolt_circle_diameter"],
+                          f"bolt holes of diameter {t['bolt_diameter']:.4g} mm cut through {outer} (radius {r_out:.4g} mm)")
+    spacing = 2.0 * r_c * math.sin(math.pi / t["bolt_count"])
+    if spacing <= 2.0 * r_h + 0.2:
+        raise DesignError(f"{section}.bolt_count", t["bolt_count"], "bolt holes overlap each other")

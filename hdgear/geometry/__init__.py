@@ -1,0 +1,1 @@
+"""The solver: tooth, neutral curve and kinematics, envelope, outlines (numpy/scipy only)."""

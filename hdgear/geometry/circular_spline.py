@@ -1,0 +1,398 @@
+"""The circular spline's tooth: the outer boundary of the conjugate curves (ALGORITHM.md §6).
+
+The tooth-space boundary is the boundary of the region the flexspline tooth
+sweeps in S2. Its smooth parts are envelope branches (curves 1-4); where the
+tooth's tip corner A leads, its trajectory X2(0, φ) is the boundary instead.
+Working in polar coordinates about the gear centre (r, ψ = atan2(x2, y2)), the
+right flank is ψ_max(r), the largest ψ any source reaches at radius r, between
+the addendum circle r_add (the circular spline's tooth tips) and the dedendum
+circle r_ded (its root). Above every source's reach the flank continues
+radially to r_ded.
+
+The result is a list of pieces, each one exact source over a parameter
+interval, with junctions solved exactly (two-curve intersections to 1e-10 mm),
+so the profile can be evaluated at any density with exact points and tangents.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..errors import DesignError, SolverError
+from ..tolerances import TOLERANCES
+from .envelope import Branch, ConjugateDomain, Envelope
+from .rootfind import bracketed_roots
+
+__all__ = ["FlankPiece", "CircularSplineFlank", "build_flank"]
+
+
+@dataclass(frozen=True)
+class FlankPiece:
+    """One smooth piece of the circular spline's right flank in S2.
+
+    ``kind`` is ``"envelope"`` (curve ``curve``, parameter s in mm), ``"tip-path"``
+    (trajectory of the tip corner A, parameter φ in rad) or ``"radial"``
+    (parameter r in mm). ``t0`` → ``t1`` runs from the addendum circle toward
+    the root.
+    """
+
+    kind: str
+    curve: int
+    t0: float
+    t1: float
+
+
+class CircularSplineFlank:
+    """The exact right flank of one circular-spline tooth space, S2 (mm)."""
+
+    def __init__(self, envelope: Envelope, domain: ConjugateDomain, pieces: list[FlankPiece],
+                 r_add: float, r_ded: float):
+        self.envelope = envelope
+        self.domain = domain
+        self.pieces = pieces
+        self.r_add = r_add
+        self.r_ded = r_ded
+
+    # ---------------------------------------------------------------- evaluation
+    def evaluate_piece(self, piece: FlankPiece, t) -> tuple[np.ndarray, np.ndarray]:
+        """Exact points and unit tangents (oriented toward the root) at parameters ``t``."""
+        t = np.atleast_1d(np.asarray(t, float))
+        if piece.kind == "radial":
+            ang = self._radial_angle(piece)
+            X = np.stack([t * np.sin(ang), t * np.cos(ang)], -1)
+            T = np.broadcast_to(np.array([np.sin(ang), np.cos(ang)]), X.shape).copy()
+            return X, T
+        if piece.kind in ("tip-path", "root-path"):
+            s_c = np.full_like(t, 0.0 if piece.kind == "tip-path" else self.envelope.tooth.l2)
+            X = self.envelope.point(s_c, t)[0]
+            h = 1e-7
+            T = self.envelope.point(s_c, t + h)[0] - self.envelope.point(s_c, t - h)[0]
+        else:
+            phi = self._branch_phi(piece.curve, t)
+            X, T = self.envelope.point(t, phi)
+        T = T / np.linalg.norm(T, axis=1, keepdims=True)
+        # orient from the addendum circle toward the root: along growing radius
+        sign = np.sign(((piece.t1 - piece.t0) or 1.0))
+        return X, T * sign
+
+    def _radial_angle(self, piece: FlankPiece) -> float:
+        return float(piece.curve) * 0.0 + self._radial_psi
+
+    def _branch_phi(self, curve: int, s) -> np.ndarray:
+        return branch_phi(self.envelope, self.domain.branch(curve), s)
+
+    def sample(self, per_mm: float = 2000.0, min_points: int = 16):
+        """Points and tangents of every piece, ``per_mm`` samples per mm of flank.
+
+        Returns a list of (piece, points (n, 2), tangents (n, 2)).
+        """
+        out = []
+        for piece in self.pieces:
+            coarse, _ = self.evaluate_piece(piece, np.linspace(piece.t0, piece.t1, 9))
+            length = np.linalg.norm(np.diff(coarse, axis=0), axis=1).sum()
+            n = max(min_points, int(np.ceil(length * per_mm)) + 1)
+            t = np.linspace(piece.t0, piece.t1, n)
+            X, T = self.evaluate_piece(piece, t)
+            out.append((piece, X, T))
+        return out
+
+    def polyline(self, per_mm: float = 2000.0) -> np.ndarray:
+        """The whole right flank as one ordered point array (addendum circle → root), S2."""
+        parts = [X if i == 0 else X[1:] for i, (_, X, _) in enumerate(self.sample(per_mm))]
+        return np.concatenate(parts)
+
+    @property
+    def psi_add(self) -> float:
+        """Polar angle (from Y2) of the flank on the addendum circle, rad."""
+        X, _ = self.evaluate_piece(self.pieces[0], [self.pieces[0].t0])
+        return float(np.arctan2(X[0, 0], X[0, 1]))
+
+    @property
+    def psi_ded(self) -> float:
+        X, _ = self.evaluate_piece(self.pieces[-1], [self.pieces[-1].t1])
+        return float(np.arctan2(X[0, 0], X[0, 1]))
+
+
+def branch_phi(envelope: Envelope, branch: Branch, s) -> np.ndarray:
+    """The exact root φ on ``branch`` at arc lengths ``s`` (refined from the branch samples).
+
+    The bracket grows geometrically about the interpolated guess until f changes
+    sign *in the branch's own direction* (falling through zero on curves 1 and 3,
+    rising on 2 and 4), so the neighbouring branch's root is never taken, even
+    next to a fold where the two are close.
+    """
+    s = np.atleast_1d(np.asarray(s, float))
+    guess = np.interp(s, branch.s, branch.phi)
+    sense = -1.0 if branch.curve in (1, 3) else 1.0
+    f0 = envelope.f(s, guess)
+    at_fold = np.abs(f0) <= TOLERANCES.envelope_residual
+    lo, hi = guess.copy(), guess.copy()
+    found = at_fold.copy()
+    width = 1e-9
+    for _ in range(40):
+        todo = ~found
+        if not todo.any():
+            break
+        cand_lo, cand_hi = guess[todo] - width, guess[todo] + width
+        flo, fhi = envelope.f(s[todo], cand_lo), envelope.f(s[todo], cand_hi)
+        left = (flo * sense <= 0) & (f0[todo] * sense >= 0)    # root in [g - w, g]
+        right = (f0[todo] * sense <= 0) & (fhi * sense >= 0)   # root in [g, g + w]
+        idx = np.nonzero(todo)[0]
+        lo[idx] = np.where(left, cand_lo, np.where(right, guess[todo], lo[idx]))
+        hi[idx] = np.where(left, guess[todo], np.where(right, cand_hi, hi[idx]))
+        found[idx] = left | right
+        width *= 3.0
+    if not found.all():
+        bad = s[~found][0]
+        raise SolverError(f"curve {branch.curve}: no root near the branch at s = {bad!r}")
+    phi = guess.copy()
+    need = ~at_fold
+    if need.any():
+        ss = s[need]
+        phi[need] = bracketed_roots(lambda p, k: envelope.f(ss[k], p), lo[need], hi[need],
+                                    what=f"envelope curve {branch.curve}")
+    return phi
+
+
+def _sources(envelope: Envelope, domain: ConjugateDomain):
+    """Dense (point array, parameter array, kind, curve) for every boundary candidate."""
+    out = []
+    for b in domain.branches:
+        out.append((b.point, b.s, "envelope", b.curve))
+    phi = np.radians(np.linspace(-89.9, 89.9, 7193))
+    X = envelope.point(np.zeros_like(phi), phi)[0]
+    out.append((X, phi, "tip-path", 0))
+    # the root corner C matters only where the tip circle reaches down to the flexspline root
+    X = envelope.point(np.full_like(phi, envelope.tooth.l2), phi)[0]
+    out.append((X, phi, "root-path", 0))
+    return out
+
+
+def _psi_on_radii(P: np.ndarray, par: np.ndarray, radii: np.ndarray):
+    """Largest ψ the polyline P reaches on each radius, and the parameter where it does.
+
+    The polyline is split into runs monotonic in r; each run is interpolated
+    with ``np.interp`` (O(n log n)); radii no run reaches get ψ = -inf.
+    """
+    r = np.hypot(P[:, 0], P[:, 1])
+    psi = np.arctan2(P[:, 0], P[:, 1])
+    best = np.full(radii.size, -np.inf)
+    best_par = np.full(radii.size, np.nan)
+    dr = np.sign(np.diff(r))
+    cuts = np.nonzero(dr[1:] * dr[:-1] < 0)[0] + 1
+    for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, r.size - 1]):
+        rr, pp, tt = r[lo:hi + 1], psi[lo:hi + 1], par[lo:hi + 1]
+        if rr[-1] < rr[0]:
+            rr, pp, tt = rr[::-1], pp[::-1], tt[::-1]
+        inside = (radii >= rr[0]) & (radii <= rr[-1])
+        if not inside.any() or rr[-1] <= rr[0]:
+            continue
+        cand = np.interp(radii[inside], rr, pp)
+        cpar = np.interp(radii[inside], rr, tt)
+        better = cand > best[inside]
+        idx = np.nonzero(inside)[0][better]
+        best[idx] = cand[better]
+        best_par[idx] = cpar[better]
+    return best, best_par
+
+
+def _polyline_crossing(Pa, ta, Pb, tb, near_a, near_b):
+    """Parameters where two polylines cross, nearest to (near_a, near_b); None if they do not."""
+    ia = np.nonzero(np.abs(ta - near_a) <= 4.0 * np.abs(np.diff(ta)).max(initial=0) + 1e-12)[0]
+    ib = np.nonzero(np.abs(tb - near_b) <= 4.0 * np.abs(np.diff(tb)).max(initial=0) + 1e-12)[0]
+    ia, ib = ia[ia < len(Pa) - 1], ib[ib < len(Pb) - 1]
+    if ia.size == 0 or ib.size == 0:
+        return None
+    p, r = Pa[ia][:, None, :], (Pa[ia + 1] - Pa[ia])[:, None, :]
+    q, s_ = Pb[ib][None, :, :], (Pb[ib + 1] - Pb[ib])[None, :, :]
+    cross = lambda u, v: u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # noqa: E731
+    den = cross(r, s_)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cross(q - p, s_) / den
+        v = cross(q - p, r) / den
+    ok = (den != 0) & (u >= -1e-9) & (u <= 1 + 1e-9) & (v >= -1e-9) & (v <= 1 + 1e-9)
+    if not ok.any():
+        return None
+    i, j = np.argwhere(ok)[0]
+    ka, kb = ia[i], ib[j]
+    return (ta[ka] + u[i, j] * (ta[ka + 1] - ta[ka]), tb[kb] + v[i, j] * (tb[kb + 1] - tb[kb]))
+
+
+def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded: float,
+                half_pitch_angle: float) -> CircularSplineFlank:
+    """Assemble the circular spline's right flank between r_add and r_ded (see module doc)."""
+    sources = _sources(envelope, domain)
+    radii = np.linspace(r_add, r_ded, 8001)
+    table = [_psi_on_radii(P, par, radii) for P, par, _, _ in sources]
+    psi = np.stack([t[0] for t in table])
+    winner = np.argmax(psi, axis=0)
+    reached = np.isfinite(psi.max(axis=0))
+    if not reached[0]:
+        raise DesignError("circular_spline.addendum_clearance", r_add - envelope.kin.curve.a,
+                          "no conjugate flank reaches the circular spline's tip circle")
+    # runs of one winning source; above the last reached radius the flank is radial
+    top = int(np.nonzero(reached)[0].max())
+    runs = []
+    start = 0
+    for i in range(1, top + 1):
+        if winner[i] != winner[i - 1]:
+            runs.append((winner[start], start, i - 1))
+            start = i
+    runs.append((winner[start], start, top))
+
+    def param_at(src, i_r):
+        return float(table[src][1][i_r])
+
+    evaluator = _Evaluator(envelope, domain)
+    pieces: list[FlankPiece] = []
+    # parameter where each run starts and ends, junctions refined exactly
+    bounds = [[param_at(src, a), param_at(src, b)] for src, a, b in runs]
+    # start on the addendum circle exactly
+    src0 = runs[0][0]
+    bounds[0][0] = evaluator.on_radius(sources[src0], bounds[0][0], bounds[0][1], r_add)
+    for k in range(len(runs) - 1):
+        sa, sb = sources[runs[k][0]], sources[runs[k + 1][0]]
+        ua, ub = evaluator.intersect(sa, bounds[k][1], sb, bounds[k + 1][0])
+        bounds[k][1], bounds[k + 1][0] = ua, ub
+    last = sources[runs[-1][0]]
+    X_end = evaluator.at(last, np.array([bounds[-1][1]]))[0]
+    r_end = float(np.hypot(*X_end))
+    if r_end < r_ded - 1e-9 and top == radii.size - 1:
+        bounds[-1][1] = evaluator.on_radius(last, bounds[-1][0], bounds[-1][1], r_ded)
+        r_end = r_ded
+    elif top < radii.size - 1:
+        # the source ends below r_ded: end it at its outermost point (the apex of its reach)
+        bounds[-1][1] = evaluator.apex(last, bounds[-1][0], bounds[-1][1])
+        X_end = evaluator.at(last, np.array([bounds[-1][1]]))[0]
+        r_end = float(np.hypot(*X_end))
+    for (src, _, _), (t0, t1) in zip(runs, bounds):
+        _, _, kind, curve = sources[src]
+        pieces.append(FlankPiece(kind=kind, curve=curve, t0=float(t0), t1=float(t1)))
+    flank = CircularSplineFlank(envelope, domain, pieces, r_add, r_ded)
+    if r_end < r_ded - 1e-12:
+        X_end = flank.evaluate_piece(pieces[-1], [pieces[-1].t1])[0][0]
+        flank._radial_psi = float(np.arctan2(X_end[0], X_end[1]))
+        pieces.append(FlankPiece(kind="radial", curve=0, t0=r_end, t1=r_ded))
+    if flank.psi_add >= half_pitch_angle:
+        raise DesignError("circular_spline.addendum_clearance", r_add - envelope.kin.curve.a,
+                          f"the circular spline's tooth has no tip land: its flanks meet at "
+                          f"ψ = {np.degrees(flank.psi_add):.4f}° ≥ half pitch {np.degrees(half_pitch_angle):.4f}°; "
+                          "raise addendum_clearance")
+    return flank
+
+
+class _Evaluator:
+    """Exact evaluation of boundary sources for the junction solves."""
+
+    def __init__(self, envelope: Envelope, domain: ConjugateDomain):
+        self.envelope = envelope
+        self.domain = domain
+
+    def at(self, source, u: np.ndarray) -> np.ndarray:
+        _, _, kind, curve = source
+        u = np.atleast_1d(np.asarray(u, float))
+        if kind == "tip-path":
+            return self.envelope.point(np.zeros_like(u), u)[0]
+        if kind == "root-path":
+            return self.envelope.point(np.full_like(u, self.envelope.tooth.l2), u)[0]
+        branch = self.domain.branch(curve)
+        u = np.clip(u, branch.s.min(), branch.s.max())
+        return self.envelope.point(u, branch_phi(self.envelope, branch, u))[0]
+
+    def limits(self, source) -> tuple[float, float]:
+        _, par, kind, curve = source
+        if kind in ("tip-path", "root-path"):
+            return float(par.min()), float(par.max())
+        branch = self.domain.branch(curve)
+        return float(branch.s.min()), float(branch.s.max())
+
+    def on_radius(self, source, u0: float, u1: float, radius: float) -> float:
+        """Parameter where the source crosses ``radius``: secant steps from the run's ends, then checked."""
+        g = lambda u: float(np.hypot(*self.at(source, [u])[0]) - radius)  # noqa: E731
+        lo, hi = _widen(g, u0, u1, source)
+        x0, x1 = lo, hi
+        g0, g1 = g(x0), g(x1)
+        for _ in range(60):
+            if g1 == g0:
+                break
+            x2 = x1 - g1 * (x1 - x0) / (g1 - g0)
+            if not min(lo, hi) <= x2 <= max(lo, hi):      # leave the bracket: fall back to Brent
+                return brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            x0, g0, x1, g1 = x1, g1, x2, g(x2)
+            if abs(g1) < 1e-13 or abs(x1 - x0) < 1e-15:
+                break
+        if abs(g1) > 1e-11:
+            raise SolverError(f"{source[2]} {source[3]}: crossing of radius {radius:.6f} mm not found "
+                              f"(residual {g1:.3g} mm)")
+        return x1
+
+    def apex(self, source, u0: float, u1: float) -> float:
+        from scipy.optimize import minimize_scalar
+        lo, hi = sorted((u0, u1))
+        span = hi - lo
+        r = minimize_scalar(lambda u: -float(np.hypot(*self.at(source, [u])[0])),
+                            bounds=(lo - 0.5 * span, hi + 0.5 * span), method="bounded",
+                            options={"xatol": 1e-14})
+        return float(r.x)
+
+    def intersect(self, sa, ua: float, sb, ub: float) -> tuple[float, float]:
+        # an envelope branch meets the path of the corner it ends on (A at s = 0, C at s = l2)
+        # tangentially, at that corner: the junction is exact there and Newton is not needed
+        l2 = self.envelope.tooth.l2
+        for env_src, u_env, path_src, first in ((sa, ua, sb, True), (sb, ub, sa, False)):
+            if env_src[2] != "envelope" or path_src[2] not in ("tip-path", "root-path"):
+                continue
+            s_end = 0.0 if path_src[2] == "tip-path" else l2
+            branch = self.domain.branch(env_src[3])
+            if branch.s.min() <= s_end <= branch.s.max() and abs(u_env - s_end) < 0.05 * l2:
+                phi_end = float(branch_phi(self.envelope, branch, [s_end])[0])
+                return (s_end, phi_end) if first else (phi_end, s_end)
+        # the two roots of one arc meet at its fold: that point is the junction, exactly
+        if sa[2] == sb[2] == "envelope" and {sa[3], sb[3]} in ({1, 2}, {3, 4}):
+            arc = "convex" if sa[3] in (1, 2) else "concave"
+            fold = next((f for f in self.domain.folds if f.arc == arc), None)
+            if fold is not None and abs(ua - fold.s) < 0.05 and abs(ub - fold.s) < 0.05:
+                return fold.s, fold.s
+        guess = _polyline_crossing(sa[0], sa[1], sb[0], sb[1], ua, ub)
+        if guess is not None:
+            ua, ub = guess
+
+        (la, ha), (lb, hb) = self.limits(sa), self.limits(sb)
+        x = np.array([min(max(ua, la), ha), min(max(ub, lb), hb)])
+        h = np.array([_scale(sa), _scale(sb)]) * 1e-4
+        for _ in range(30):
+            Pa = self.at(sa, [x[0], x[0] + h[0], x[0] - h[0]])
+            Pb = self.at(sb, [x[1], x[1] + h[1], x[1] - h[1]])
+            res = Pa[0] - Pb[0]
+            if np.linalg.norm(res) < 1e-13:
+                break
+            J = np.column_stack([(Pa[1] - Pa[2]) / (2 * h[0]), -(Pb[1] - Pb[2]) / (2 * h[1])])
+            if abs(np.linalg.det(J)) < 1e-12 * np.abs(J).max() ** 2:
+                raise SolverError(f"{sa[2]} {sa[3]} and {sb[2]} {sb[3]} meet tangentially on the "
+                                  "circular spline's flank; no exact junction")
+            step = np.linalg.solve(J, res)
+            x = x - step
+        gap = float(np.linalg.norm(self.at(sa, [x[0]])[0] - self.at(sb, [x[1]])[0]))
+        if gap > TOLERANCES.branch_intersection or not (la - 1e-9 <= x[0] <= ha + 1e-9
+                                                        and lb - 1e-9 <= x[1] <= hb + 1e-9):
+            raise SolverError(f"junction of {sa[2]} {sa[3]} and {sb[2]} {sb[3]} on the circular spline's "
+                              f"flank did not converge (gap {gap:.3g} mm)")
+        return float(x[0]), float(x[1])
+
+
+def _scale(source) -> float:
+    return 1e-3 if source[2] in ("tip-path", "root-path") else 1e-2
+
+
+def _widen(g, u0, u1, source):
+    lo, hi = sorted((u0, u1))
+    step = max(hi - lo, _scale(source))
+    for _ in range(30):
+        if g(lo) * g(hi) <= 0:
+            return lo, hi
+        lo, hi = lo - step, hi + step
+        step *= 2
+    raise SolverError(f"{source[2]} {source[3]}: radius not bracketed on the circular spline's flank")

@@ -1,0 +1,192 @@
+"""Whole-gear outlines: the circular spline, and the flexspline undeformed or deformed.
+
+See :mod:`hdgear.geometry.outline` for the frame and the segment conventions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .circular_spline import CircularSplineFlank
+from .neutral import Kinematics
+from .outline import Outline, Segment, arc_segment, mirror_s2, place
+from .tooth import DoubleArcTooth
+
+__all__ = ["circular_spline_outline", "flexspline_tooth_segments", "flexspline_outline",
+           "tooth_frames", "neutral_offset"]
+
+
+# ------------------------------------------------------------------ circular spline
+def circular_spline_space(flank: CircularSplineFlank, per_mm: float = 1000.0) -> list[Segment]:
+    """One tooth space on the +X axis: left flank up, root arc, right flank down (gear frame)."""
+    right = []
+    for piece, X, T in flank.sample(per_mm):
+        kind = "arc" if piece.kind == "radial" else "curve"
+        label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
+        # a radial line is a straight segment; it is kept as a 'curve' of two+ points
+        right.append(Segment("curve", mirror_s2(X), mirror_s2(T), label))
+        del kind
+    left = [Segment(s.kind, s.points * [1.0, -1.0], s.tangents * [1.0, -1.0], s.label) for s in right]
+    psi_ded = flank.psi_ded
+    root = arc_segment((0.0, 0.0), flank.r_ded, -psi_ded, psi_ded, n=5, label="root-land")
+    # snap the root arc's ends onto the flank ends (identical up to round-off)
+    root.points[0], root.points[-1] = left[-1].end, right[-1].end
+    down = [s.reversed() for s in reversed(right)]
+    return left + [root] + down
+
+
+def circular_spline_outline(flank: CircularSplineFlank, z_circ: int, per_mm: float = 1000.0) -> Outline:
+    """The circular spline's toothed inner boundary, counter-clockwise, ``z_circ`` spaces."""
+    unit = circular_spline_space(flank, per_mm)
+    pitch = 2.0 * np.pi / z_circ
+    psi_add = flank.psi_add
+    segs: list[Segment] = []
+    for j in range(z_circ):
+        ang = j * pitch
+        for s in unit:
+            seg = place(s, ang)
+            segs.append(Segment(seg.kind, seg.points, seg.tangents, seg.label, j, seg.center, seg.radius))
+        tip = arc_segment((0.0, 0.0), flank.r_add, ang + psi_add, ang + pitch - psi_add, n=5,
+                          label="tip-land", tooth=j)
+        segs.append(tip)
+    # exact closure: each tip land ends where the next space's left flank starts
+    for k, s in enumerate(segs):
+        if s.label == "tip-land":
+            nxt = segs[(k + 1) % len(segs)]
+            s.points[0] = segs[k - 1].end
+            s.points[-1] = nxt.start
+    return Outline(segs, name="circular_spline", teeth=z_circ,
+                   meta={"r_add": flank.r_add, "r_ded": flank.r_ded})
+
+
+# ------------------------------------------------------------------------ flexspline
+def flexspline_tooth_segments(tooth: DoubleArcTooth, r_center: float, n_arc: int = 9) -> list[Segment]:
+    """One flexspline tooth in S1, left root corner C to right root corner C.
+
+    Flanks are exact arcs; the tip land is the arc through both A points about
+    (0, -r_center), the gear centre of the undeformed flexspline.
+    """
+    (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
+    ca, cf = np.asarray(ca), np.asarray(cf)
+    mir = np.array([-1.0, 1.0])
+    left_concave = arc_segment(cf * mir, rf, np.pi - f_C, np.pi - f_B, n_arc, "flank:concave")
+    left_convex = arc_segment(ca * mir, ra, np.pi - a_B, np.pi - a_A, n_arc, "flank:convex")
+    A = tooth.A
+    c_tip = np.array([0.0, -r_center])
+    r_tip = float(np.hypot(A[0], A[1] + r_center))
+    half = float(np.arctan2(A[0], A[1] + r_center))
+    tip = arc_segment(c_tip, r_tip, np.pi / 2 + half, np.pi / 2 - half, 5, "tip-land")
+    right_convex = arc_segment(ca, ra, a_A, a_B, n_arc, "flank:convex")
+    right_concave = arc_segment(cf, rf, f_B, f_C, n_arc, "flank:concave")
+    segs = [left_concave, left_convex, tip, right_convex, right_concave]
+    # shared junctions exactly
+    for s, n in zip(segs[:-1], segs[1:]):
+        n.points[0] = s.points[-1]
+    return segs
+
+
+def tooth_frames(kin: Kinematics, z_flex: int, theta: float | None):
+    """Origin (Zr, 2), outward axis (Zr, 2) and polar angle φ of every flexspline tooth.
+
+    ``theta=None`` is the undeformed flexspline (circle r_m, tooth i at 2πi/Zr);
+    otherwise tooth i sits at φ1 = 2πi/Zr − θ·Zc/Zr from the major axis at angle θ (§7).
+    """
+    i = np.arange(z_flex)
+    if theta is None:
+        ang = 2.0 * np.pi * i / z_flex
+        O = kin.r_m * np.stack([np.cos(ang), np.sin(ang)], -1)
+        return O, np.stack([np.cos(ang), np.sin(ang)], -1), ang
+    phi1 = 2.0 * np.pi * i / z_flex - theta * kin.z_circ / z_flex
+    phi1 = (phi1 + np.pi) % (2.0 * np.pi) - np.pi
+    phi = kin.phi_from_phi1(phi1)
+    rho = kin.curve.radius(phi, order=0)[0]
+    q, _ = kin.curve.log_slope(phi)
+    mu = -np.arctan(q)
+    O = rho[:, None] * np.stack([np.cos(theta + phi), np.sin(theta + phi)], -1)
+    n = np.stack([np.cos(theta + phi + mu), np.sin(theta + phi + mu)], -1)
+    return O, n, phi
+
+
+def _frame_matrix(n: np.ndarray) -> np.ndarray:
+    """S1 → gear frame: local x along the counter-clockwise tangent, local y along ``n``."""
+    t = np.array([-n[1], n[0]])
+    return np.column_stack([t, n])
+
+
+def neutral_offset(kin: Kinematics, theta: float, offset: float, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points and unit tangents of the deformed neutral curve offset by ``offset`` along its normal."""
+    rho, rho1 = kin.curve.radius(phi, order=1)
+    q, _ = kin.curve.log_slope(phi)
+    mu = -np.arctan(q)
+    ang = theta + phi
+    P = rho[:, None] * np.stack([np.cos(ang), np.sin(ang)], -1)
+    nrm = np.stack([np.cos(ang + mu), np.sin(ang + mu)], -1)
+    tan = np.stack([-nrm[:, 1], nrm[:, 0]], -1)
+    return P + offset * nrm, tan
+
+
+def flexspline_outline(tooth: DoubleArcTooth, kin: Kinematics, z_flex: int, theta: float | None = None,
+                       n_arc: int = 9, n_land: int = 9) -> Outline:
+    """The flexspline's toothed outer boundary, counter-clockwise.
+
+    Undeformed (``theta=None``): every land is an exact arc about the axis.
+    Deformed: teeth are carried rigidly by the neutral curve (the paper's model);
+    the root lands follow the neutral curve offset by d/2, blended over their
+    length onto the rigid teeth's root corners (a correction of a few µm).
+    """
+    O, n, phi = tooth_frames(kin, z_flex, theta)
+    local = flexspline_tooth_segments(tooth, kin.r_m, n_arc)
+    segs: list[Segment] = []
+    teeth = []
+    for i in range(z_flex):
+        R = _frame_matrix(n[i])
+        teeth.append([Segment(s.kind, *(_xf(s, R, O[i])), s.label, i,
+                              None if s.center is None else R @ s.center + O[i], s.radius) for s in local])
+    C_right = np.array([t[-1].end for t in teeth])
+    C_left = np.array([t[0].start for t in teeth])
+    for i in range(z_flex):
+        j = (i + 1) % z_flex
+        if theta is None:
+            r = float(np.hypot(*C_right[i]))
+            a0 = np.arctan2(C_right[i][1], C_right[i][0])
+            a1 = np.arctan2(C_left[j][1], C_left[j][0])
+            a1 = a0 + (a1 - a0) % (2 * np.pi)
+            land = arc_segment((0.0, 0.0), r, a0, a1, 5, "root-land", i)
+        else:
+            land = _deformed_root_land(kin, theta, tooth.y_root, phi[i], phi[j], C_right[i], C_left[j], n_land, i)
+        land.points[0], land.points[-1] = C_right[i], C_left[j]
+        segs.extend(teeth[i])
+        segs.append(land)
+    name = "flexspline" if theta is None else f"flexspline@{np.degrees(theta):.6g}deg"
+    return Outline(segs, name=name, teeth=z_flex, meta={"theta": theta})
+
+
+def _xf(seg: Segment, R: np.ndarray, t: np.ndarray):
+    return seg.points @ R.T + t, seg.tangents @ R.T
+
+
+def _deformed_root_land(kin, theta, offset, phi_a, phi_b, Ca, Cb, n, tooth):
+    if phi_b < phi_a:
+        phi_b += 2.0 * np.pi
+    # neutral-curve angles whose offset points are nearest the two root corners
+    ends = []
+    for C, guess in ((Ca, phi_a), (Cb, phi_b)):
+        p = guess
+        for _ in range(6):
+            P, T = neutral_offset(kin, theta, offset, np.array([p]))
+            rho = kin.curve.radius(np.array([p]), order=0)[0][0]
+            p = p + float((C - P[0]) @ T[0]) / rho
+        ends.append(p)
+    u = np.linspace(0.0, 1.0, n)
+    phi = ends[0] + u * (ends[1] - ends[0])
+    P, T = neutral_offset(kin, theta, offset, phi)
+    ea = Ca - P[0]
+    eb = Cb - P[-1]
+    pts = P + (1.0 - u)[:, None] * ea + u[:, None] * eb
+    # tangent of the blended curve: d/du of the above, by central differences on u
+    h = 1e-6
+    Pp, _ = neutral_offset(kin, theta, offset, phi + h * (ends[1] - ends[0]))
+    Pm, _ = neutral_offset(kin, theta, offset, phi - h * (ends[1] - ends[0]))
+    d = (Pp - Pm) / (2 * h) + (eb - ea)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return Segment("curve", pts, d, "root-land", tooth)

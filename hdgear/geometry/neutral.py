@@ -1,0 +1,166 @@
+"""The flexspline's neutral curve and the exact rotation relation (eqs. 3 to 8, 11).
+
+The deformed neutral layer is the paper's perimeter-preserving ellipse (eqs. 3
+and 4); its polar radius rho(φ) is measured from the major axis. The arc-length
+integral of eq. (6) is computed exactly: g(φ) = sqrt(rho² + rho'²) is smooth,
+even and π-periodic, so its cosine series converges geometrically; the
+coefficients come from an FFT (sized until its last quarter is at round-off)
+and the integral is then a closed-form sine series, exact to round-off at any φ,
+vectorised and cheap. Its inverse (φ1 → φ) is Newton's method on a monotonic
+function whose derivative g/r_m is known.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..errors import SolverError
+from ..tolerances import TOLERANCES
+from .rootfind import newton
+
+__all__ = ["EllipseNeutralCurve", "Kinematics", "MotionState"]
+
+
+@dataclass(frozen=True)
+class EllipseNeutralCurve:
+    """Polar radius rho(φ) = a·b / sqrt(a²·sin²φ + b²·cos²φ) and its derivatives (eq. 3)."""
+
+    a: float
+    b: float
+
+    def radius(self, phi, order: int = 2):
+        """rho and its first ``order`` derivatives with respect to φ, each shaped like ``phi``."""
+        phi = np.asarray(phi, dtype=float)
+        k = self.a * self.a - self.b * self.b
+        s2, c2 = np.sin(2.0 * phi), np.cos(2.0 * phi)
+        D = self.b * self.b + k * np.sin(phi) ** 2
+        D1 = k * s2
+        ab = self.a * self.b
+        rho = ab / np.sqrt(D)
+        out = [rho]
+        if order >= 1:
+            out.append(-0.5 * ab * D ** -1.5 * D1)
+        if order >= 2:
+            D2 = 2.0 * k * c2
+            out.append(ab * (0.75 * D ** -2.5 * D1 * D1 - 0.5 * D ** -1.5 * D2))
+        return out
+
+    def log_slope(self, phi):
+        """q = rho'/rho and dq/dφ, in closed form (needed for mu of eq. 5)."""
+        phi = np.asarray(phi, dtype=float)
+        k = self.a * self.a - self.b * self.b
+        D = self.b * self.b + k * np.sin(phi) ** 2
+        D1 = k * np.sin(2.0 * phi)
+        D2 = 2.0 * k * np.cos(2.0 * phi)
+        q = -0.5 * D1 / D
+        dq = -0.5 * (D2 * D - D1 * D1) / (D * D)
+        return q, dq
+
+
+@dataclass(frozen=True)
+class MotionState:
+    """Everything eq. (11) needs at a set of angles φ (arrays of one shape; rad, mm)."""
+
+    phi: np.ndarray
+    rho: np.ndarray
+    mu: np.ndarray        # normal deviation, eq. (5)
+    phi1: np.ndarray      # undeformed angle, eq. (6)
+    phi_w: np.ndarray     # wave-generator angle, eqs. (7, 8)
+    dphi: np.ndarray      # Δφ = φ - φ_w
+    beta: np.ndarray      # β = Δφ + mu
+    dbeta: np.ndarray     # dβ/dφ
+    P: np.ndarray         # tooth origin in S2, shape (..., 2)
+    dP: np.ndarray        # dP/dφ, shape (..., 2)
+
+    def rotation(self) -> np.ndarray:
+        """R(β) of eq. (11), shape (..., 2, 2): S1 vectors to S2."""
+        c, s = np.cos(self.beta), np.sin(self.beta)
+        return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)
+
+
+class Kinematics:
+    """The exact rotation relation of a design: φ ↔ φ1 ↔ φ_w and the transform M(φ)."""
+
+    def __init__(self, design: Design):
+        dv = design.derived
+        if design.wave.shape != "ellipse":  # validated already; kept for when other shapes come
+            raise SolverError(f"wave.shape {design.wave.shape!r} has no neutral curve")
+        self.curve = EllipseNeutralCurve(dv.a, dv.b)
+        self.r_m = dv.r_m
+        self.z_flex = design.gear.z_flex
+        self.z_circ = design.gear.z_circ
+        self.ratio = self.z_flex / self.z_circ          # φ_w = φ1·Zr/Zc
+        self._fit_series()
+
+    # ---------------------------------------------------------- arc length
+    def _g(self, phi):
+        rho, rho1 = self.curve.radius(phi, order=1)
+        return np.sqrt(rho * rho + rho1 * rho1)
+
+    def _fit_series(self) -> None:
+        n = 32
+        while True:
+            t = np.arange(n) * np.pi / n
+            coef = np.fft.rfft(self._g(t)).real / n
+            coef[1:] *= 2.0
+            if n >= 4096:
+                raise SolverError("neutral curve arc length: cosine series does not converge")
+            floor = 16.0 * np.finfo(float).eps * abs(coef[0])   # round-off level of the FFT
+            if np.abs(coef[-(n // 4):]).max() <= floor:
+                break
+            n *= 2
+        keep = np.nonzero(np.abs(coef) > floor)[0].max() + 1
+        self._c0 = coef[0]
+        self._ck = coef[1:keep]
+        self._k2 = 2.0 * np.arange(1, keep)
+
+    @property
+    def perimeter(self) -> float:
+        """Exact perimeter of the deformed neutral curve, mm (2π·c0)."""
+        return 2.0 * np.pi * self._c0
+
+    def phi1(self, phi) -> np.ndarray:
+        """Undeformed angle φ1(φ) = (1/r_m)∫0^φ sqrt(rho² + rho'²) dφ (eq. 6)."""
+        phi = np.asarray(phi, dtype=float)
+        flat = phi.reshape(-1)
+        series = (self._ck[:, None] / self._k2[:, None] * np.sin(self._k2[:, None] * flat)).sum(0)
+        return ((self._c0 * flat + series) / self.r_m).reshape(phi.shape)
+
+    def dphi1(self, phi) -> np.ndarray:
+        return self._g(phi) / self.r_m
+
+    def phi_from_phi1(self, phi1) -> np.ndarray:
+        """Invert eq. (6): the deformed polar angle φ of a tooth at undeformed angle φ1."""
+        phi1 = np.asarray(phi1, dtype=float)
+        x0 = phi1 * self.r_m / self._c0
+        return newton(self.phi1, self.dphi1, phi1, x0, what="rotation relation φ1 → φ",
+                      ftol=TOLERANCES.rotation_inverse * max(1.0, float(np.abs(phi1).max(initial=0))))
+
+    # ------------------------------------------------------------- motion
+    def state(self, phi) -> MotionState:
+        """The transform of eq. (11) and its φ-derivative at angles ``phi`` (rad)."""
+        phi = np.asarray(phi, dtype=float)
+        rho, rho1 = self.curve.radius(phi, order=1)
+        q, dq = self.curve.log_slope(phi)
+        mu = -np.arctan(q)                                 # eq. (5)
+        dmu = -dq / (1.0 + q * q)
+        phi1 = self.phi1(phi)
+        g = np.sqrt(rho * rho + rho1 * rho1)
+        phi_w = self.ratio * phi1                          # eqs. (7, 8)
+        dphi = phi - phi_w
+        ddphi = 1.0 - self.ratio * g / self.r_m
+        beta = dphi + mu
+        sd, cd = np.sin(dphi), np.cos(dphi)
+        P = np.stack([rho * sd, rho * cd], -1)
+        dP = np.stack([rho1 * sd + rho * ddphi * cd, rho1 * cd - rho * ddphi * sd], -1)
+        return MotionState(phi=phi, rho=rho, mu=mu, phi1=phi1, phi_w=phi_w, dphi=dphi,
+                           beta=beta, dbeta=ddphi + dmu, P=P, dP=dP)
+
+    def to_s2(self, xy_s1: np.ndarray, phi) -> np.ndarray:
+        """Points of S1 carried to S2 at angle φ (eq. 11); broadcasts (..., 2) against φ."""
+        st = self.state(phi)
+        R = st.rotation()
+        return np.einsum("...ij,...j->...i", R, xy_s1) + st.P

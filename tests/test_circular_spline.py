@@ -1,0 +1,124 @@
+"""The circular spline's tooth and the whole-gear outlines, checked independently.
+
+The tooth space must contain the flexspline tooth at every φ, and must not be
+needlessly larger: checked against a dense union of swept tooth positions
+computed with shapely, a path that shares nothing with the envelope solver.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+from hdgear.geometry.outline import mirror_s2
+
+UM = 1e-3
+
+
+def _swept(solution, phis):
+    polys = [shapely.Polygon(mirror_s2(solution.flexspline_tooth_s2(p))) for p in phis]
+    return polys
+
+
+@pytest.fixture(scope="module", params=["default", "second"])
+def case(request, solution, second_solution):
+    sol = solution if request.param == "default" else second_solution
+    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
+    phis = np.radians(np.linspace(-89.0, 89.0, 8901))
+    return sol, bore, phis
+
+
+def test_tooth_space_contains_the_flexspline_tooth_at_every_phi(case):
+    sol, bore, phis = case
+    assert bore.is_valid
+    worst = 0.0
+    boundary = bore.boundary
+    for p in phis[::2]:
+        pts = mirror_s2(sol.flexspline_tooth_s2(p))
+        outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
+        if outside.any():
+            worst = max(worst, float(shapely.distance(boundary, shapely.points(pts[outside])).max()))
+    assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
+
+
+def test_conjugate_flank_touches_the_swept_region(case):
+    """Where the flank is an envelope, it lies on the boundary of the swept union (within 1 µm)."""
+    sol, bore, phis = case
+    union = shapely.union_all(_swept(sol, phis))
+    for piece, X, _ in sol.flank.sample(per_mm=200):
+        if piece.kind != "envelope":
+            continue
+        pts = mirror_s2(X)
+        d = shapely.distance(union, shapely.points(pts))
+        assert d.max() < UM, f"{piece} stands {d.max() * 1e3:.3f} µm off the swept region"
+
+
+def test_outline_closes_with_the_right_tooth_count(solution, second_solution):
+    for sol in (solution, second_solution):
+        z = sol.design.gear.z_circ
+        cs = sol.circular_spline_outline()
+        assert cs.max_gap() < 1e-9
+        assert sum(s.label == "root-land" for s in cs.segments) == z
+        assert cs.area() > 0
+        r_lo, r_hi = cs.radii()
+        assert r_lo == pytest.approx(sol.design.derived.r_add_circ, abs=1e-9)
+        assert r_hi == pytest.approx(sol.design.derived.r_ded_circ, abs=1e-9)
+        poly = shapely.Polygon(cs.polygon())
+        assert poly.is_valid and poly.area == pytest.approx(cs.area(), rel=1e-5)
+        for s in cs.segments:
+            np.testing.assert_allclose(np.linalg.norm(s.tangents, axis=1), 1.0, atol=1e-9)
+
+
+def test_flank_pieces_join_exactly(solution, second_solution):
+    for sol in (solution, second_solution):
+        ends = [(sol.flank.evaluate_piece(p, [p.t0])[0][0], sol.flank.evaluate_piece(p, [p.t1])[0][0])
+                for p in sol.flank.pieces]
+        for (_, e), (s, _) in zip(ends[:-1], ends[1:]):
+            assert np.linalg.norm(e - s) < 1e-9
+        assert np.hypot(*ends[0][0]) == pytest.approx(sol.flank.r_add, abs=1e-12)
+        assert np.hypot(*ends[-1][1]) == pytest.approx(sol.flank.r_ded, abs=1e-12)
+
+
+def test_tangents_are_the_derivative_of_the_points(solution):
+    for piece in solution.flank.pieces:
+        t = np.linspace(piece.t0, piece.t1, 41)[1:-1]
+        h = 1e-6 * (piece.t1 - piece.t0)
+        X, T = solution.flank.evaluate_piece(piece, t)
+        d = solution.flank.evaluate_piece(piece, t + h)[0] - solution.flank.evaluate_piece(piece, t - h)[0]
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        assert np.abs(d - T).max() < 1e-5, piece
+        np.testing.assert_allclose(np.linalg.norm(T, axis=1), 1.0, atol=1e-12)
+
+
+def test_flexspline_outlines(solution):
+    z = solution.design.gear.z_flex
+    und = solution.flexspline_outline()
+    assert und.max_gap() < 1e-12 and und.area() > 0
+    assert sum(s.label == "tip-land" for s in und.segments) == z
+    dv = solution.design.derived
+    r_lo, r_hi = und.radii()
+    # the rigid tooth's corners A and C sit at hypot(r, x) on the undeformed gear: lands pass through them
+    assert r_hi == pytest.approx(np.hypot(dv.r_tip_flex, dv.x_tip), abs=1e-9)
+    assert r_lo == pytest.approx(np.hypot(dv.r_root_flex, dv.x_root), abs=1e-9)
+    assert r_hi - dv.r_tip_flex < 0.5e-3 and r_lo - dv.r_root_flex < 3e-3
+    for theta in (0.0, 0.3, 1.0):
+        de = solution.flexspline_outline(theta)
+        assert de.max_gap() < 1e-12
+        assert shapely.Polygon(de.polygon()).is_valid
+        # the neutral layer is inextensible: the deformed band keeps its area to 0.1 %
+        assert de.area() == pytest.approx(und.area(), rel=1e-3)
+        # the major axis carries the tooth tip to a + d/2 + hf + ha
+        r = np.hypot(*de.polygon().T)
+        assert r.max() == pytest.approx(dv.a + solution.design.flexspline.d / 2 + dv.hf + dv.ha, abs=2e-3)
+
+
+def test_deformed_flexspline_fits_the_circular_spline(solution):
+    bore = shapely.Polygon(solution.circular_spline_outline().polygon(0.002))
+    pitch = 2 * np.pi / solution.design.gear.z_circ
+    for theta in np.linspace(0.0, pitch, 5):
+        fs = shapely.Polygon(solution.flexspline_outline(theta).polygon(0.002))
+        out = fs.difference(bore)
+        depth = 0.0 if out.is_empty else float(shapely.distance(bore.boundary, shapely.points(
+            shapely.get_coordinates(out))).max())
+        assert depth < UM

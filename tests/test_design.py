@@ -1,0 +1,161 @@
+"""The design file: defaults, derived values against ALGORITHM.md, TOML round trips, refusals."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import pytest
+
+from hdgear.design import Design, default_design, load_design
+from hdgear.errors import DesignError
+
+# ALGORITHM.md §2-§5, printed precision in the second column
+REFERENCE = {
+    "r_m": (31.107780, 1e-6), "a": (31.515454, 1e-6), "b": (30.697417, 1e-6),
+    "l1": (0.298370, 1e-6), "l2": (0.693630, 1e-6),
+    "x1": (0.348025, 1e-6), "y1": (0.062717, 1e-6), "x2": (0.263461, 1e-6), "y2": (0.066898, 1e-6),
+}
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCE))
+def test_derived_lengths_match_algorithm_md(design, name):
+    value, tol = REFERENCE[name]
+    assert getattr(design.derived, name) == pytest.approx(value, abs=tol)
+
+
+def test_derived_angles_match_algorithm_md(design):
+    dv = design.derived
+    # printed to 1e-3 deg in ALGORITHM.md; recomputed here independently to 1e-4 deg
+    m, t = 0.3958, design.tooth
+    s_half = math.pi * m / (2 * 2.5)
+    y1, y2 = 0.6 * math.sin(math.radians(6)), 0.64 * math.sin(math.radians(6))
+    assert math.degrees(dv.alpha_a) == pytest.approx(34.492, abs=5e-4)
+    assert math.degrees(dv.alpha_f) == pytest.approx(41.386, abs=5e-4)
+    assert math.degrees(dv.alpha_a) == pytest.approx(math.degrees(math.asin((0.7 * m + y1) / 0.6)), abs=1e-4)
+    assert math.degrees(dv.alpha_f) == pytest.approx(math.degrees(math.asin((0.9 * m + y2) / 0.64)), abs=1e-4)
+    assert dv.x1 == pytest.approx(0.6 * math.cos(math.radians(6)) - s_half, abs=1e-12)
+    assert t.k == 1.5
+
+
+def test_b_lies_on_the_pitch_line_with_the_right_thickness(design):
+    dv = design.derived
+    bx = dv.Xa + design.tooth.rho_a * math.cos(dv.delta)
+    by = dv.Ya + design.tooth.rho_a * math.sin(dv.delta)
+    assert by == pytest.approx(dv.hf + design.flexspline.d / 2, abs=1e-12)
+    assert 2 * bx == pytest.approx(dv.pitch / (1 + design.tooth.k), abs=1e-12)
+
+
+def test_shipped_file_is_the_default(design):
+    assert design == Design()
+    assert design.name == "wei2025"
+
+
+def test_toml_round_trip(tmp_path, design):
+    path = design.save(tmp_path / "d.toml")
+    assert load_design(path) == design
+
+
+def test_resolved_copy_reproduces_the_design(tmp_path, design):
+    path = design.save(tmp_path / "r.toml", resolved=True)
+    text = path.read_text()
+    assert "[derived]" in text and "x1 = " in text and "cup_length" in text
+    again = load_design(path)
+    assert again.derived == design.derived
+    assert again.resolved_values() == design.resolved_values()
+
+
+def test_table1_explicit_centres_are_accepted_and_close(tmp_path):
+    text = DEFAULT_TOML.replace("k = 1.5", "k = 1.5\nx1 = 0.348013\ny1 = 0.062737\nx2 = 0.263473\ny2 = 0.066878")
+    d = _load(tmp_path, text)
+    assert d.derived.x1 == 0.348013
+    from hdgear.solution import solve
+    import numpy as np
+    r1 = solve(d).domain.regions
+    r0 = solve(default_design()).domain.regions
+    for k in ("I", "II"):
+        assert np.degrees(np.abs(np.subtract(r1[k], r0[k]))).max() < 0.01
+
+
+DEFAULT_TOML = textwrap.dedent("""\
+    name = "t"
+    [gear]
+    module = 0.3958
+    z_flex = 160
+    z_circ = 162
+    [tooth]
+    profile = "double-arc"
+    ha_coef = 0.7
+    hf_coef = 0.9
+    rho_a = 0.60
+    rho_f = 0.64
+    delta_deg = 6.0
+    k = 1.5
+    [flexspline]
+    d = 0.40
+    [wave]
+    shape = "ellipse"
+    w0_coef = 1.03
+    """)
+
+
+def _load(tmp_path, text):
+    p = tmp_path / "design.toml"
+    p.write_text(text)
+    return load_design(p)
+
+
+REFUSED = [
+    # (replace this, with this, parameter named, reason pattern)
+    ("rho_a = 0.60", "rho_a = 0.20", "tooth.rho_a", r"outside \[-1, 1\]"),
+    ("rho_f = 0.64", "rho_f = 0.30", "tooth.rho_f", r"outside \[-1, 1\]"),
+    ("k = 1.5", "k = 1.5\nx1 = 0.35\ny1 = -0.30\nx2 = 0.26\ny2 = 0.07", "tooth.delta_deg", "arcs cannot meet"),
+    ("delta_deg = 6.0", "delta_deg = 95.0", "tooth.delta_deg", "between 0 and 90"),
+    ("k = 1.5", "k = 6.0", "tooth.rho_a", "tip land has negative width"),
+    ("k = 1.5", "k = 0.3", "tooth.rho_f", "root land has negative width"),
+    ("d = 0.40", "d = 0.0", "flexspline.d", "thicker than zero"),
+    ("d = 0.40", "d = -0.1", "flexspline.d", "thicker than zero"),
+    ("z_circ = 162", "z_circ = 161", "gear.z_circ", "positive multiple of 2"),
+    ("z_circ = 162", "z_circ = 158", "gear.z_circ", "positive multiple of 2"),
+    ("rho_a = 0.60", "rho_aa = 0.60", "tooth.rho_aa", "did you mean 'rho_a'"),
+    ("[gear]", "[gaer]", "gaer", "did you mean 'gear'"),
+    ("[wave]", "[wave]\nd = 0.4", "wave.d", r"belongs in \[flexspline\]"),
+    ("module = 0.3958", 'module = "0.3958"', "gear.module", "must be a number"),
+    ("z_flex = 160", "z_flex = 160.0", "gear.z_flex", "whole number"),
+    ('profile = "double-arc"', 'profile = "involute"', "tooth.profile", "must be one of"),
+    ('shape = "ellipse"', 'shape = "elipse"', "wave.shape", "did you mean 'ellipse'"),
+    ("w0_coef = 1.03", "w0_coef = 30.0", "wave.w0_coef", "w0"),
+    ("w0_coef = 1.03", "w0_coef = -1.0", "wave.w0_coef", "positive"),
+    ("k = 1.5", "k = 1.5\nx1 = 0.35", "tooth.", "give all of x1, y1, x2, y2"),
+    ("k = 1.5", "k = 1.5\nx1 = 0.30\ny1 = 0.06\nx2 = 0.26\ny2 = 0.06", "tooth.x1", "do not meet at B"),
+    ("[wave]", "[circular_spline]\naddendum_clearance = 0.8\n[wave]", "circular_spline.addendum_clearance", "tip circle"),
+    ("[wave]", "[circular_spline]\nbolt_circle_diameter = 66.0\n[wave]", "circular_spline.bolt_circle_diameter", "cut into the teeth"),
+    ('name = "t"', 'name = "a/b"', "name", "folder name"),
+]
+
+
+@pytest.mark.parametrize("old,new,param,reason", REFUSED, ids=[r[2] + ":" + r[3][:20] for r in REFUSED])
+def test_invalid_designs_are_refused_with_a_named_reason(tmp_path, old, new, param, reason):
+    assert old in DEFAULT_TOML
+    with pytest.raises(DesignError, match=reason) as info:
+        _load(tmp_path, DEFAULT_TOML.replace(old, new, 1))
+    assert info.value.parameter.startswith(param)
+    assert str(info.value).startswith(info.value.parameter)
+
+
+def test_broken_toml_is_refused(tmp_path):
+    with pytest.raises(DesignError, match="not valid TOML") as info:
+        _load(tmp_path, DEFAULT_TOML + "\n[gear\n")
+    assert info.value.parameter == "design file"
+
+
+def test_missing_file_is_refused(tmp_path):
+    with pytest.raises(DesignError, match="no such file"):
+        load_design(tmp_path / "nope.toml")
+
+
+def test_python_api_type_checks():
+    with pytest.raises(DesignError, match="whole number"):
+        default_design().with_changes(gear={"z_flex": 160.5})
+    with pytest.raises(DesignError, match="did you mean 'module'"):
+        default_design().with_changes(gear={"modul": 0.4})
