@@ -1,112 +1,72 @@
 """hdgear's command line: a thin face over the library.
 
-Heavy modules (scipy, CAD kernels) are imported inside the command that needs
-them, so ``hdgear --help`` is instant. Every error hdgear raises on purpose maps
-to the exit code its class carries (see :mod:`hdgear.errors`); anything else is
-a bug and is shown with its traceback.
+Each command lives in :mod:`hdgear.commands` (argparse set-up only at import;
+heavy modules load inside its ``run``), so ``hdgear --help`` is instant. Every
+error hdgear raises on purpose maps to the exit code its class carries (see
+:mod:`hdgear.errors`); no traceback is shown unless ``-v`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
 import sys
 
 from . import __version__
+from .commands import COMMANDS
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_CODES"]
 
 EXIT_CODES = """exit codes:
-  0  success (and, for check/build, no tooth interferes)
-  1  interference found
-  2  invalid design file or usage
-  3  a numerical solve did not converge
-  4  a CAD-kernel or mesh operation failed
-  5  output could not be written
-  130 interrupted
+  0    success (for check and build: no tooth interferes)
+  1    interference found (build still writes its files and report)
+  2    invalid design file or command-line usage
+  3    a numerical solve did not converge
+  4    a CAD-kernel or mesh operation failed
+  5    output could not be written
+  130  interrupted (Ctrl-C)
 """
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser() -> tuple[argparse.ArgumentParser, dict]:
     p = argparse.ArgumentParser(
         prog="hdgear",
-        description="CAD generator for harmonic drives: conjugate circular-spline teeth for a "
-                    "double-circular-arc flexspline by the envelope method.",
-        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description="CAD generator for harmonic drives (strain wave gears): conjugate circular-spline "
+                    "teeth for a double-circular-arc flexspline by the envelope method, mesh analysis, "
+                    "interference check, STEP/STL/DXF export.",
+        epilog=EXIT_CODES + "\nRun 'hdgear COMMAND --help' for a command's options.",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"hdgear {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-
-    c = sub.add_parser("conjugate", help="solve the conjugate domain and print it",
-                       description="Solve the envelope (eq. 12) for the design and print the conjugate "
-                                   "domain: curves 1-4, regions I and II, the folds next to B.",
-                       epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    c.add_argument("design", nargs="?", help="design TOML file (default: the built-in wei2025)")
-    c.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
-    c.add_argument("--samples", type=int, default=400, metavar="N",
-                   help="s-samples per flank arc (default 400)")
-    c.add_argument("-v", "--verbose", action="store_true", help="show tracebacks on errors")
-    return p
-
-
-def _cmd_conjugate(args) -> int:
-    import numpy as np
-
-    from .design import load_design
-    from .solution import solve
-
-    design = load_design(args.design)
-    if args.samples < 10:
-        from .errors import DesignError
-        raise DesignError("--samples", args.samples, "needs at least 10 samples per arc")
-    sol = solve(design, n_s=args.samples)
-    dom = sol.domain
-    if args.json:
-        out = dom.to_json()
-        out["design"] = design.name
-        out["max_residual"] = float(max(np.abs(b.residual).max() for b in dom.branches))
-        json.dump(out, sys.stdout)
-        sys.stdout.write("\n")
-        return 0
-    dv = design.derived
-    print(f"design {design.name}: m = {design.gear.module} mm, Zr/Zc = "
-          f"{design.gear.z_flex}/{design.gear.z_circ}, ratio {design.ratio:g}")
-    print(f"flexspline flank: l1 = {dv.l1:.6f} mm (convex AB), l2 = {dv.l2:.6f} mm (to C); "
-          f"r_m = {dv.r_m:.6f}, a = {dv.a:.6f}, b = {dv.b:.6f} mm")
-    print()
-    print(f"{'curve':>5} {'arc':>8} {'region':>6} {'roots':>6} {'s from':>9} {'s to':>9} "
-          f"{'phi min':>10} {'phi max':>10} {'|f| max':>9}")
-    for b in dom.branches:
-        print(f"{b.curve:>5} {b.arc:>8} {b.region:>6} {b.s.size:>6} {b.s.min():>9.6f} {b.s.max():>9.6f} "
-              f"{np.degrees(b.phi.min()):>9.5f}° {np.degrees(b.phi.max()):>9.5f}° "
-              f"{np.abs(b.residual).max():>9.1e}")
-    print()
-    for f in dom.folds:
-        print(f"fold of the {f.arc} arc (roots merge next to B): s = {f.s:.6f} mm, "
-              f"phi = {np.degrees(f.phi):.5f}°")
-    if not dom.folds:
-        print("no folds: the branches run through B (curves 1→3 and 2→4)")
-    print()
-    paper = {"I": (-1.04536, 4.90633), "II": (6.98131, 53.7667)} if design.name == "wei2025" else {}
-    for k, (lo, hi) in dom.regions.items():
-        line = f"region {k:>2}: {np.degrees(lo):>9.5f}° … {np.degrees(hi):>9.5f}°"
-        if k in paper:
-            line += f"   (paper: {paper[k][0]}° … {paper[k][1]}°)"
-        print(line)
-    print(f"region II counts curve 4 only outside the circular spline's tip circle "
-          f"r = {dv.r_add_circ:.6f} mm")
-    return 0
+    modules = {}
+    for name, modname in COMMANDS.items():
+        try:
+            mod = importlib.import_module(f".commands.{modname}", __package__)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__package__}.commands.{modname}":
+                raise
+            continue                    # a command not built yet
+        c = sub.add_parser(name, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
+                           epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        mod.add_arguments(c)
+        if not any(a.dest == "verbose" for a in c._actions):
+            c.add_argument("-v", "--verbose", action="store_true", help="show tracebacks and details")
+        modules[name] = mod
+    return p, modules
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
-    args = parser.parse_args(argv)
+    parser, modules = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:           # argparse: 0 for --help/--version, 2 for usage errors
+        return int(exc.code or 0)
     if args.command is None:
         parser.print_help()
         return 2
     from .errors import HdgearError
-    handlers = {"conjugate": _cmd_conjugate}
     try:
-        return handlers[args.command](args)
+        return modules[args.command].run(args)
     except HdgearError as err:
         if getattr(args, "verbose", False):
             import traceback
@@ -116,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hdgear {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:          # output piped into e.g. `head`
+    except BrokenPipeError:             # output piped into e.g. `head`
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

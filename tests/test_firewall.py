@@ -33,10 +33,7 @@ def test_help_is_instant_without_numeric_imports():
     code = """
 import sys
 from hdgear.cli import main
-try:
-    main(["--help"])
-except SystemExit:
-    pass
+assert main(["--help"]) == 0
 print("numpy" in sys.modules, "scipy" in sys.modules)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
