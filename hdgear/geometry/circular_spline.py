@@ -127,6 +127,9 @@ def branch_phi(envelope: Envelope, branch: Branch, s) -> np.ndarray:
     s = np.atleast_1d(np.asarray(s, float))
     guess = np.interp(s, branch.s, branch.phi)
     sense = -1.0 if branch.curve in (1, 3) else 1.0
+    phi = _newton_on_branch(envelope, s, guess, sense)
+    if phi is not None:
+        return phi
     f0 = envelope.f(s, guess)
     at_fold = np.abs(f0) <= TOLERANCES.envelope_residual
     lo, hi = guess.copy(), guess.copy()
@@ -154,6 +157,32 @@ def branch_phi(envelope: Envelope, branch: Branch, s) -> np.ndarray:
         ss = s[need]
         phi[need] = bracketed_roots(lambda p, k: envelope.f(ss[k], p), lo[need], hi[need],
                                     what=f"envelope curve {branch.curve}")
+    return phi
+
+
+def _newton_on_branch(envelope: Envelope, s: np.ndarray, guess: np.ndarray, sense: float):
+    """Fast path: Newton in φ from the interpolated guess (one vectorised call per step).
+
+    Accepted only where every root has converged to round-off with ∂f/∂φ of the
+    branch's sign and stayed near its guess; otherwise None, and the caller
+    brackets instead (this happens next to a fold, where ∂f/∂φ → 0).
+    """
+    h = 1e-7
+    phi = guess.copy()
+    n = s.size
+    ss = np.concatenate([s, s, s])
+    for _ in range(8):
+        v = envelope.f(ss, np.concatenate([phi, phi + h, phi - h]))
+        f0, fp = v[:n], (v[n:2 * n] - v[2 * n:]) / (2 * h)
+        if np.any(fp * sense <= 0):
+            return None
+        step = f0 / fp
+        phi = phi - step
+        if np.all(np.abs(step) < 1e-14):
+            break
+    res = envelope.f(s, phi)
+    if np.abs(res).max() > TOLERANCES.envelope_residual or np.abs(phi - guess).max() > 1e-3:
+        return None
     return phi
 
 
