@@ -54,7 +54,7 @@ class GearParams:
 
 @dataclass(frozen=True)
 class ToothParams:
-    profile: str = _f("double-arc", "", "flexspline tooth profile (only 'double-arc')",
+    profile: str = _f("double-arc", "", "flexspline tooth profile",
                       choices=("double-arc",))
     ha_coef: float = _f(0.7, "", "addendum coefficient ha* (ha = ha*·m)")
     hf_coef: float = _f(0.9, "", "dedendum coefficient hf* (hf = hf*·m)")
@@ -62,16 +62,16 @@ class ToothParams:
     rho_f: float = _f(0.64, "mm", "radius of the concave arc BC")
     delta_deg: float = _f(6.0, "deg", "inclination of the common tangent at B to the tooth axis")
     k: float = _f(1.5, "", "tooth-space to tooth-thickness ratio on the pitch line")
-    x1: float | None = _f(None, "mm", "convex arc centre offset along X1 (derived when omitted)")
-    y1: float | None = _f(None, "mm", "convex arc centre offset along Y1 (derived when omitted)")
-    x2: float | None = _f(None, "mm", "concave arc centre offset along X1 (derived when omitted)")
-    y2: float | None = _f(None, "mm", "concave arc centre offset along Y1 (derived when omitted)")
+    x1: float | None = _f(None, "mm", "convex arc centre offset along X1")
+    y1: float | None = _f(None, "mm", "convex arc centre offset along Y1")
+    x2: float | None = _f(None, "mm", "concave arc centre offset along X1")
+    y2: float | None = _f(None, "mm", "concave arc centre offset along Y1")
 
 
 @dataclass(frozen=True)
 class FlexsplineParams:
     d: float = _f(0.40, "mm", "wall thickness under the tooth root")
-    type: str = _f("cup", "", "'cup' (toothed rim, wall, diaphragm, hub) or 'ring' (toothed band)",
+    type: str = _f("cup", "", "flexspline body: cup (toothed rim, wall, diaphragm, hub) or ring (toothed band)",
                    choices=("cup", "ring"))
     width: float | None = _f(None, "mm", "tooth (face) width")
     cup_length: float | None = _f(None, "mm", "axial length from the open end to the diaphragm's outer face")
@@ -98,7 +98,7 @@ class CircularSplineParams:
 
 @dataclass(frozen=True)
 class WaveParams:
-    shape: str = _f("ellipse", "", "wave-generator shape: 'ellipse' (the paper's perimeter-preserving ellipse)",
+    shape: str = _f("ellipse", "", "wave-generator shape (the paper's perimeter-preserving ellipse)",
                     choices=("ellipse",))
     w0_coef: float = _f(1.03, "", "radial deformation coefficient w0* (w0 = w0*·m)")
     bearing_section: float | None = _f(None, "mm", "radial section of the flexible bearing between plug and flexspline")

@@ -1,0 +1,81 @@
+"""`hdgear build [DESIGN.toml] [-o DIR]`: the whole pipeline, design file to a checked folder."""
+
+from __future__ import annotations
+
+import sys
+
+HELP = "build everything: solve, check, solids (STEP/STL/DXF/CSV), figures, report"
+DESCRIPTION = (
+    "Run the whole pipeline on a design (default: the built-in wei2025, the paper's Table 1): "
+    "validate, solve the conjugate circular-spline tooth, analyse the mesh and check for "
+    "interference in 2D and 3D, build the flexspline, circular spline and wave generator, "
+    "export STEP, STL, DXF and profile CSV, draw the figures and write report.json/report.md "
+    "and a resolved copy of the design. The folder is replaced only when the build is complete. "
+    "Exit code 1 when a tooth interferes (the files and report are still written).")
+
+
+def add_arguments(p) -> None:
+    p.add_argument("design", nargs="?", help="design TOML file (default: the built-in wei2025)")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (default: outputs/<design name>)")
+    p.add_argument("--angles", type=int, metavar="N",
+                   help="wave-generator angles checked over one mesh period (default: design's check.angles)")
+    p.add_argument("--no-3d", action="store_true", help="skip the manifold3d check (2D check only)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress, only the summary")
+    p.add_argument("-v", "--verbose", action="store_true", help="detail lines and tracebacks on errors")
+
+
+def run(args) -> int:
+    import signal
+
+    from ..design import load_design
+    from ..errors import DesignError
+    from ..pipeline import build
+    from ..progress import Progress
+
+    design = load_design(args.design)
+    if args.angles is not None and args.angles < 1:
+        raise DesignError("--angles", args.angles, "needs at least one angle")
+
+    def _term(signum, frame):            # treat SIGTERM like Ctrl-C: clean up, exit 130
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, _term)
+
+    progress = Progress(quiet=args.quiet, verbose=args.verbose)
+    if not args.quiet:
+        print(f"hdgear build: {design.name} (m = {design.gear.module} mm, "
+              f"{design.gear.z_flex}/{design.gear.z_circ} teeth)", file=sys.stderr)
+    result = build(design, args.output, angles=args.angles, with_3d=not args.no_3d, progress=progress)
+    print(summary(result))
+    return result.exit_code
+
+
+def summary(result) -> str:
+    """The short table printed at the end of a build."""
+    c = result.check.to_json()
+    z = result.design.gear.z_flex
+    lines = [
+        f"design            {result.design.name}",
+        f"teeth in mesh     {c['engaged_teeth']} of {z}  (first quadrant {c['engaged_first_quadrant']} of {z // 4})",
+        f"min clearance     {c['min_clearance_mm'] * 1e3:.2f} µm over {c['angles_checked']} angles",
+        f"interference      {'YES — max penetration %.2f µm' % (c['max_penetration_mm'] * 1e3) if c['interference'] else 'none'}"
+        f"  (tolerance {c['tolerance_mm'] * 1e3:g} µm)",
+        f"output            {result.out_dir}",
+        "files:",
+    ]
+    for name in sorted(result.files):
+        p = result.files[name]
+        try:
+            size = p.stat().st_size
+        except OSError:
+            continue
+        lines.append(f"  {p.relative_to(result.out_dir)!s:<32} {_size(size):>10}")
+    lines.append(f"total time        {result.times.get('total', 0.0):.1f} s")
+    return "\n".join(lines)
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000.0
+    return str(n)

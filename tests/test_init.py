@@ -1,0 +1,47 @@
+"""`hdgear init`: a commented design file with every key that loads back as the paper's design."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import fields
+
+from hdgear.design import default_design, load_design, schema
+
+
+def run(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "hdgear", *args], capture_output=True, text=True,
+                          timeout=60, cwd=cwd)
+
+
+def test_init_writes_every_key_commented(tmp_path):
+    out = run("init", "joint", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    text = (tmp_path / "joint.toml").read_text()
+    for section, _, flds in schema():
+        assert f"[{section}]" in text
+        for f in flds:
+            line = next(l for l in text.splitlines() if l.lstrip("# ").startswith(f"{f.name} ="))
+            assert "#" in line.split("=", 1)[1], f"{section}.{f.name} has no comment"
+            if f.metadata["unit"]:
+                assert f.metadata["unit"] in line
+    d = load_design(tmp_path / "joint.toml")
+    assert d.name == "joint"
+    ref = default_design()
+    for section, _, _ in schema():
+        assert getattr(d, section) == getattr(ref, section)
+
+
+def test_uncommenting_a_derived_key_overrides_it(tmp_path):
+    run("init", "x", cwd=tmp_path)
+    p = tmp_path / "x.toml"
+    text = p.read_text().replace("# width = 7.5", "width = 9.0", 1)
+    p.write_text(text)
+    assert load_design(p).resolved_values()["flexspline"]["width"] == 9.0
+
+
+def test_init_refuses_to_overwrite(tmp_path):
+    assert run("init", "y", cwd=tmp_path).returncode == 0
+    out = run("init", "y", cwd=tmp_path)
+    assert out.returncode == 2 and "exists already" in out.stderr
+    assert run("init", "y", "--force", cwd=tmp_path).returncode == 0
