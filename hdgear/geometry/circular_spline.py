@@ -43,6 +43,7 @@ class FlankPiece:
     curve: int
     t0: float
     t1: float
+    psi: float = 0.0          # polar angle from Y2 of a radial piece, rad
 
 
 class CircularSplineFlank:
@@ -61,7 +62,7 @@ class CircularSplineFlank:
         """Exact points and unit tangents (oriented toward the root) at parameters ``t``."""
         t = np.atleast_1d(np.asarray(t, float))
         if piece.kind == "radial":
-            ang = self._radial_angle(piece)
+            ang = piece.psi
             X = np.stack([t * np.sin(ang), t * np.cos(ang)], -1)
             T = np.broadcast_to(np.array([np.sin(ang), np.cos(ang)]), X.shape).copy()
             return X, T
@@ -77,9 +78,6 @@ class CircularSplineFlank:
         # orient from the addendum circle toward the root: along growing radius
         sign = np.sign(((piece.t1 - piece.t0) or 1.0))
         return X, T * sign
-
-    def _radial_angle(self, piece: FlankPiece) -> float:
-        return float(piece.curve) * 0.0 + self._radial_psi
 
     def _branch_phi(self, curve: int, s) -> np.ndarray:
         return branch_phi(self.envelope, self.domain.branch(curve), s)
@@ -303,8 +301,8 @@ def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded
     flank = CircularSplineFlank(envelope, domain, pieces, r_add, r_ded)
     if r_end < r_ded - 1e-12:
         X_end = flank.evaluate_piece(pieces[-1], [pieces[-1].t1])[0][0]
-        flank._radial_psi = float(np.arctan2(X_end[0], X_end[1]))
-        pieces.append(FlankPiece(kind="radial", curve=0, t0=r_end, t1=r_ded))
+        pieces.append(FlankPiece(kind="radial", curve=0, t0=r_end, t1=r_ded,
+                                 psi=float(np.arctan2(X_end[0], X_end[1]))))
     if flank.psi_add >= half_pitch_angle:
         raise DesignError("circular_spline.addendum_clearance", r_add - envelope.kin.curve.a,
                           f"the circular spline's tooth has no tip land: its flanks meet at "

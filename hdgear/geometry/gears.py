@@ -21,11 +21,9 @@ def circular_spline_space(flank: CircularSplineFlank, per_mm: float = 1000.0) ->
     """One tooth space on the +X axis: left flank up, root arc, right flank down (gear frame)."""
     right = []
     for piece, X, T in flank.sample(per_mm):
-        kind = "arc" if piece.kind == "radial" else "curve"
         label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
-        # a radial line is a straight segment; it is kept as a 'curve' of two+ points
+        # every flank piece, the straight radial one included, is a sampled 'curve'
         right.append(Segment("curve", mirror_s2(X), mirror_s2(T), label))
-        del kind
     left = [Segment(s.kind, s.points * [1.0, -1.0], s.tangents * [1.0, -1.0], s.label) for s in right]
     psi_ded = flank.psi_ded
     root = arc_segment((0.0, 0.0), flank.r_ded, -psi_ded, psi_ded, n=5, label="root-land")
