@@ -122,3 +122,46 @@ def test_deformed_flexspline_fits_the_circular_spline(solution):
         depth = 0.0 if out.is_empty else float(shapely.distance(bore.boundary, shapely.points(
             shapely.get_coordinates(out))).max())
         assert depth < UM
+
+
+def _containment_and_tightness(sol, n_phi=2001):
+    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(0.002))
+    worst, polys = 0.0, []
+    for p in np.radians(np.linspace(-89.0, 89.0, n_phi)):
+        pts = mirror_s2(sol.flexspline_tooth_s2(p))
+        polys.append(shapely.Polygon(pts))
+        out = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
+        if out.any():
+            worst = max(worst, float(shapely.distance(bore.boundary, shapely.points(pts[out])).max()))
+    union = shapely.union_all(polys)
+    tight = max(float(shapely.distance(union, shapely.points(mirror_s2(X))).max())
+                for piece, X, _ in sol.flank.sample(per_mm=200) if piece.kind == "envelope")
+    return worst, tight
+
+
+def _random_solution(seed):
+    import random
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_fuzz import random_valid_design
+    from hdgear.solution import solve
+    return solve(random_valid_design(random.Random(seed)))
+
+
+@pytest.mark.parametrize("seed", [4, 9, 16])   # one each of the flank topologies seen in sweeps
+def test_random_designs_contain_and_touch_the_swept_tooth(seed):
+    worst, tight = _containment_and_tightness(_random_solution(seed))
+    assert worst < UM and tight < UM
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(60))
+def test_random_designs_contain_and_touch_the_swept_tooth_sweep(seed):
+    from hdgear.errors import DesignError
+    try:
+        sol = _random_solution(seed)
+    except DesignError:
+        pytest.skip("refused by validation")
+    worst, tight = _containment_and_tightness(sol, 4001)
+    assert worst < UM and tight < UM

@@ -125,11 +125,18 @@ def branch_phi(envelope: Envelope, branch: Branch, s) -> np.ndarray:
     s = np.atleast_1d(np.asarray(s, float))
     guess = np.interp(s, branch.s, branch.phi)
     sense = -1.0 if branch.curve in (1, 3) else 1.0
-    phi = _newton_on_branch(envelope, s, guess, sense)
-    if phi is not None:
-        return phi
     f0 = envelope.f(s, guess)
+    # a guess already at round-off is kept: at a fold (a double root) it is the exact stored
+    # fold angle, which Newton, converging only linearly there, would move by ~sqrt(eps)
     at_fold = np.abs(f0) <= TOLERANCES.envelope_residual
+    if at_fold.all():
+        return guess
+    rest = ~at_fold
+    newton_phi = _newton_on_branch(envelope, s[rest], guess[rest], sense)
+    if newton_phi is not None:
+        out = guess.copy()
+        out[rest] = newton_phi
+        return out
     lo, hi = guess.copy(), guess.copy()
     found = at_fold.copy()
     width = 1e-9
@@ -295,6 +302,18 @@ def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded
         bounds[-1][1] = evaluator.apex(last, bounds[-1][0], bounds[-1][1])
         X_end = evaluator.at(last, np.array([bounds[-1][1]]))[0]
         r_end = float(np.hypot(*X_end))
+        # an envelope branch that peaks at the tip corner A hands over to A's own path, which
+        # climbs on to its apex (often by well under the radius grid's step, so found here)
+        if last[2] == "envelope" and bounds[-1][1] == 0.0:
+            i_tip = next(i for i, src in enumerate(sources) if src[2] == "tip-path")
+            tip = sources[i_tip]
+            phi_A = float(branch_phi(envelope, domain.branch(last[3]), [0.0])[0])
+            phi_top = evaluator.apex(tip, phi_A - 0.05, phi_A + 0.05)
+            r_top = float(np.hypot(*evaluator.at(tip, [phi_top])[0]))
+            if r_top > r_end + 1e-12:
+                runs.append((i_tip, top, top))
+                bounds.append([phi_A, phi_top])
+                r_end = r_top
     for (src, _, _), (t0, t1) in zip(runs, bounds):
         _, _, kind, curve = sources[src]
         pieces.append(FlankPiece(kind=kind, curve=curve, t0=float(t0), t1=float(t1)))
@@ -357,13 +376,17 @@ class _Evaluator:
         return x1
 
     def apex(self, source, u0: float, u1: float) -> float:
+        """Parameter of the source's outermost point near [u0, u1], within its own limits."""
         from scipy.optimize import minimize_scalar
         lo, hi = sorted((u0, u1))
         span = hi - lo
-        r = minimize_scalar(lambda u: -float(np.hypot(*self.at(source, [u])[0])),
-                            bounds=(lo - 0.5 * span, hi + 0.5 * span), method="bounded",
+        lim_lo, lim_hi = self.limits(source)
+        a, b = max(lo - 0.5 * span, lim_lo), min(hi + 0.5 * span, lim_hi)
+        radius = lambda u: float(np.hypot(*self.at(source, [u])[0]))  # noqa: E731
+        r = minimize_scalar(lambda u: -radius(u), bounds=(a, b), method="bounded",
                             options={"xatol": 1e-14})
-        return float(r.x)
+        # a bounded search never returns its end points: compare them explicitly
+        return float(max((r.x, a, b), key=radius))
 
     def intersect(self, sa, ua: float, sb, ub: float) -> tuple[float, float]:
         # an envelope branch meets the path of the corner it ends on (A at s = 0, C at s = l2)
@@ -383,6 +406,15 @@ class _Evaluator:
             fold = next((f for f in self.domain.folds if f.arc == arc), None)
             if fold is not None and abs(ua - fold.s) < 0.05 and abs(ub - fold.s) < 0.05:
                 return fold.s, fold.s
+        # without folds, curve 1 runs on into curve 3 (and 2 into 4) through B: one smooth
+        # curve, so the two meet tangentially at s = l1 exactly
+        l1 = self.envelope.tooth.l1
+        if sa[2] == sb[2] == "envelope" and {sa[3], sb[3]} in ({1, 3}, {2, 4}) \
+                and abs(ua - l1) < 0.05 * l2 and abs(ub - l1) < 0.05 * l2:
+            pa = self.at(sa, [l1])[0]
+            pb = self.at(sb, [l1])[0]
+            if np.linalg.norm(pa - pb) < TOLERANCES.branch_intersection:
+                return l1, l1
         guess = _polyline_crossing(sa[0], sa[1], sb[0], sb[1], ua, ub)
         if guess is not None:
             ua, ub = guess

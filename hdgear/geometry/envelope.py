@@ -188,10 +188,15 @@ class Envelope:
         p_lo, p_hi = phi[sel & (direction < 0)].max(), phi[sel & (direction > 0)].min()
         s_fold, p_fold = self._newton_fold(s_in, 0.5 * (p_lo + p_hi), arc)
         f_fold = float(self.f(s_fold, p_fold))
-        if abs(f_fold) > TOLERANCES.envelope_residual or not (min(s_in, s_out) - 1e-9 <= s_fold
-                                                             <= max(s_in, s_out) + 1e-9):
+        h = 1e-5
+        fp = float(self.f(s_fold, p_fold + h) - self.f(s_fold, p_fold - h)) / (2 * h)
+        # the scan's φ grid can miss two roots closer than its step, so the fold may sit up to
+        # one s-step past the first root-free sample; f = ∂f/∂φ = 0 is what is checked
+        step = abs(s_out - s_in)
+        inside = min(s_in, s_out) - step <= s_fold <= max(s_in, s_out) + step
+        if abs(f_fold) > TOLERANCES.envelope_residual or abs(fp) > 1e-6 or not inside:
             raise SolverError(f"fold of the {arc} arc did not converge (residual {f_fold:.3g}, "
-                              f"s = {s_fold!r} outside [{s_in!r}, {s_out!r}])")
+                              f"df/dphi {fp:.3g}, s = {s_fold!r} near [{s_in!r}, {s_out!r}])")
         return Fold(arc=arc, s=float(s_fold), phi=float(p_fold), residual=float(f_fold))
 
     def _newton_fold(self, s0: float, p0: float, arc: str) -> tuple[float, float]:

@@ -1,0 +1,180 @@
+"""Fuzz-style: malformed design files and random-but-valid parameter sets.
+
+Each case must either give a valid, checked result or be refused with a clear
+error (an HdgearError naming a parameter; on the CLI one line, a documented exit
+code, no traceback, nothing written) — never another exception, a hang or a
+half-written folder. A bounded number runs in CI; ``pytest -m slow`` runs many more,
+and ``python tests/test_fuzz.py N`` prints a tally for N random cases.
+"""
+
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hdgear.design import default_design, load_design
+from hdgear.errors import HdgearError
+
+BASE = default_design().to_toml()
+KEYS = [l.split("=")[0].strip() for l in BASE.splitlines() if "=" in l and not l.startswith("#")]
+JUNK = ['"abc"', "true", "-1", "0", "1e308", "nan", "inf", "[1, 2]", "{a = 1}", '""', "-0.0", "99999",
+        "1979-05-27", "0.0000001"]
+
+
+def mutate(rng: random.Random) -> str:
+    lines = BASE.splitlines()
+    op = rng.choice(["value", "value", "value", "drop", "typo", "garbage", "truncate", "dup", "section"])
+    idx = [i for i, l in enumerate(lines) if "=" in l and not l.startswith("#")]
+    i = rng.choice(idx)
+    key = lines[i].split("=")[0].strip()
+    if op == "value":
+        lines[i] = f"{key} = {rng.choice(JUNK)}"
+    elif op == "drop":
+        del lines[i]
+    elif op == "typo":
+        k = list(key)
+        j = rng.randrange(len(k))
+        k[j] = rng.choice("abcdefghijklmnopqrstuvwxyz_")
+        lines[i] = "".join(k) + " =" + lines[i].split("=", 1)[1]
+    elif op == "garbage":
+        lines.insert(rng.randrange(len(lines)), rng.choice(["[[", "= 3", "x = = 1", "\x00", "[gear", "ü = 1"]))
+    elif op == "truncate":
+        text = "\n".join(lines)
+        return text[: rng.randrange(len(text))]
+    elif op == "dup":
+        lines.insert(i, lines[i])
+    elif op == "section":
+        j = rng.choice([k for k, l in enumerate(lines) if l.startswith("[")])
+        lines[j] = rng.choice(["[gears]", "[Tooth]", "[flex]", "[wave.extra]", "[]"])
+    return "\n".join(lines) + "\n"
+
+
+def random_valid_design(rng: random.Random):
+    """Parameters drawn within named engineering bounds (most solve; some are refused)."""
+    m = rng.uniform(0.2, 1.2)
+    z = rng.randrange(60, 241, 2)
+    dz = rng.choice([2, 2, 2, 4])
+    return default_design().with_changes(
+        name=f"fuzz{rng.randrange(10**6)}",
+        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
+        tooth={"ha_coef": rng.uniform(0.55, 0.8), "hf_coef": rng.uniform(0.8, 1.0),
+               "rho_a": m * rng.uniform(1.3, 1.8), "rho_f": m * rng.uniform(1.4, 1.9),
+               "delta_deg": rng.uniform(3.0, 9.0), "k": rng.uniform(1.1, 1.8)},
+        flexspline={"d": m * rng.uniform(0.8, 1.3)},
+        wave={"w0_coef": rng.uniform(0.95, 1.1) * dz / 2},
+    )
+
+
+def _library_case(text: str, tmp: Path):
+    p = tmp / "case.toml"
+    p.write_text(text, encoding="utf-8", errors="surrogateescape")
+    try:
+        d = load_design(p)
+    except HdgearError as err:
+        assert str(err) and getattr(err, "exit_code", 0) in (2, 3)
+        return "refused"
+    from hdgear.solution import solve
+    try:
+        sol = solve(d)
+    except HdgearError as err:
+        assert str(err)
+        return "refused"
+    out = sol.circular_spline_outline(per_mm=200)
+    assert out.max_gap() < 1e-9 and out.area() > 0
+    return "solved"
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_malformed_files_solve_or_are_refused(tmp_path, seed):
+    rng = random.Random(seed)
+    assert _library_case(mutate(rng), tmp_path) in ("refused", "solved")
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_valid_designs_solve_or_are_refused(tmp_path, seed):
+    rng = random.Random(1000 + seed)
+    try:
+        d = random_valid_design(rng)
+    except HdgearError:
+        return
+    assert _library_case(d.to_toml(), tmp_path) in ("refused", "solved")
+
+
+def _cli_build(design_path: Path, out: Path, timeout=600):
+    proc = subprocess.run([sys.executable, "-m", "hdgear", "build", str(design_path), "-o", str(out),
+                           "--angles", "4", "-q"], capture_output=True, text=True, timeout=timeout)
+    leftovers = [p for p in out.parent.iterdir() if p.name.startswith(".")]
+    assert not leftovers, f"half-written folder left: {leftovers}"
+    assert "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    if proc.returncode in (0, 1):
+        for name in ("circular_spline.step", "flexspline.stl", "report.json", "design.toml"):
+            assert (out / name).is_file(), name
+        return "built"
+    assert proc.returncode in (2, 3, 4), (proc.returncode, proc.stderr[-2000:])
+    assert proc.stderr.strip().count("\n") == 0 and "error:" in proc.stderr
+    assert not out.exists()
+    return "refused"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cli_build_on_malformed_files(tmp_path, seed):
+    rng = random.Random(500 + seed)
+    p = tmp_path / "case.toml"
+    text = mutate(rng)
+    while _library_case(text, tmp_path) == "solved":       # keep CI cases on the refusal path
+        text = mutate(rng)
+    p.write_text(text, encoding="utf-8", errors="surrogateescape")
+    assert _cli_build(p, tmp_path / "out") == "refused"
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_cli_build_on_random_valid_designs(tmp_path, seed):
+    rng = random.Random(2000 + seed)
+    while True:
+        try:
+            d = random_valid_design(rng)
+            break
+        except HdgearError:
+            continue
+    p = d.save(tmp_path / "case.toml")
+    assert _cli_build(p, tmp_path / "out") in ("built", "refused")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(40))
+def test_slow_cli_build_sweep(tmp_path, seed):
+    rng = random.Random(9000 + seed)
+    if rng.random() < 0.5:
+        p = tmp_path / "case.toml"
+        p.write_text(mutate(rng), encoding="utf-8", errors="surrogateescape")
+    else:
+        try:
+            p = random_valid_design(rng).save(tmp_path / "case.toml")
+        except HdgearError:
+            return
+    assert _cli_build(p, tmp_path / "out") in ("built", "refused")
+
+
+if __name__ == "__main__":
+    import tempfile
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
+    tally = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(n):
+            rng = random.Random(seed)
+            kind = "malformed" if seed % 2 else "random"
+            if kind == "malformed":
+                r = _library_case(mutate(rng), Path(tmp))
+            else:
+                try:
+                    r = _library_case(random_valid_design(rng).to_toml(), Path(tmp))
+                except HdgearError:
+                    r = "refused"
+            tally[(kind, r)] = tally.get((kind, r), 0) + 1
+    for k, v in sorted(tally.items()):
+        print(f"{k[0]:<10} {k[1]:<8} {v}")
