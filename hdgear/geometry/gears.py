@@ -105,12 +105,6 @@ def tooth_frames(kin: Kinematics, z_flex: int, theta: float | None):
     return O, n, phi
 
 
-def _frame_matrix(n: np.ndarray) -> np.ndarray:
-    """S1 → gear frame: local x along the counter-clockwise tangent, local y along ``n``."""
-    t = np.array([-n[1], n[0]])
-    return np.column_stack([t, n])
-
-
 def neutral_offset(kin: Kinematics, theta: float, offset: float, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points and unit tangents of the deformed neutral curve offset by ``offset`` along its normal."""
     rho, rho1 = kin.curve.radius(phi, order=1)
@@ -131,60 +125,70 @@ def flexspline_outline(tooth: DoubleArcTooth, kin: Kinematics, z_flex: int, thet
     Deformed: teeth are carried rigidly by the neutral curve (the paper's model);
     the root lands follow the neutral curve offset by d/2, blended over their
     length onto the rigid teeth's root corners (a correction of a few µm).
+    All teeth are placed at once (vectorised over the ring).
     """
     O, n, phi = tooth_frames(kin, z_flex, theta)
     local = flexspline_tooth_segments(tooth, kin.r_m, n_arc)
+    # S1 → gear frame for every tooth: columns (ccw tangent, outward axis)
+    R = np.stack([np.stack([-n[:, 1], n[:, 0]], -1), n], -1)          # (Z, 2, 2)
+    placed = []
+    for s in local:
+        P = np.einsum("zij,kj->zki", R, s.points) + O[:, None, :]
+        T = np.einsum("zij,kj->zki", R, s.tangents)
+        C = None if s.center is None else np.einsum("zij,j->zi", R, s.center) + O
+        placed.append((s, P, T, C))
+    C_right = placed[-1][1][:, -1, :]
+    C_left = placed[0][1][:, 0, :]
+    nxt = np.roll(np.arange(z_flex), -1)
+    if theta is None:
+        lands = _undeformed_root_lands(C_right, C_left[nxt])
+    else:
+        lands = _deformed_root_lands(kin, theta, tooth.y_root, phi, phi[nxt], C_right, C_left[nxt], n_land)
     segs: list[Segment] = []
-    teeth = []
     for i in range(z_flex):
-        R = _frame_matrix(n[i])
-        teeth.append([Segment(s.kind, *(_xf(s, R, O[i])), s.label, i,
-                              None if s.center is None else R @ s.center + O[i], s.radius) for s in local])
-    C_right = np.array([t[-1].end for t in teeth])
-    C_left = np.array([t[0].start for t in teeth])
-    for i in range(z_flex):
-        j = (i + 1) % z_flex
-        if theta is None:
-            r = float(np.hypot(*C_right[i]))
-            a0 = np.arctan2(C_right[i][1], C_right[i][0])
-            a1 = np.arctan2(C_left[j][1], C_left[j][0])
-            a1 = a0 + (a1 - a0) % (2 * np.pi)
-            land = arc_segment((0.0, 0.0), r, a0, a1, 5, "root-land", i)
-        else:
-            land = _deformed_root_land(kin, theta, tooth.y_root, phi[i], phi[j], C_right[i], C_left[j], n_land, i)
-        land.points[0], land.points[-1] = C_right[i], C_left[j]
-        segs.extend(teeth[i])
-        segs.append(land)
+        for s, P, T, C in placed:
+            segs.append(Segment(s.kind, P[i], T[i], s.label, i, None if C is None else C[i], s.radius))
+        segs.append(lands[i])
     name = "flexspline" if theta is None else f"flexspline@{np.degrees(theta):.6g}deg"
     return Outline(segs, name=name, teeth=z_flex, meta={"theta": theta})
 
 
-def _xf(seg: Segment, R: np.ndarray, t: np.ndarray):
-    return seg.points @ R.T + t, seg.tangents @ R.T
+def _undeformed_root_lands(Ca: np.ndarray, Cb: np.ndarray) -> list[Segment]:
+    out = []
+    for i, (p, q) in enumerate(zip(Ca, Cb)):
+        r = float(np.hypot(*p))
+        a0 = np.arctan2(p[1], p[0])
+        a1 = a0 + (np.arctan2(q[1], q[0]) - a0) % (2 * np.pi)
+        land = arc_segment((0.0, 0.0), r, a0, a1, 5, "root-land", i)
+        land.points[0], land.points[-1] = p, q
+        out.append(land)
+    return out
 
 
-def _deformed_root_land(kin, theta, offset, phi_a, phi_b, Ca, Cb, n, tooth):
-    if phi_b < phi_a:
-        phi_b += 2.0 * np.pi
+def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Segment]:
+    """Root lands between the rigid teeth: the neutral curve offset by d/2, blended onto the
+    root corners C of the two teeth it joins (vectorised over every land of the ring)."""
+    phi_b = np.where(phi_b < phi_a, phi_b + 2.0 * np.pi, phi_b)
     # neutral-curve angles whose offset points are nearest the two root corners
     ends = []
     for C, guess in ((Ca, phi_a), (Cb, phi_b)):
-        p = guess
+        p = guess.copy()
         for _ in range(6):
-            P, T = neutral_offset(kin, theta, offset, np.array([p]))
-            rho = kin.curve.radius(np.array([p]), order=0)[0][0]
-            p = p + float((C - P[0]) @ T[0]) / rho
+            P, T = neutral_offset(kin, theta, offset, p)
+            rho = kin.curve.radius(p, order=0)[0]
+            p = p + np.einsum("ij,ij->i", C - P, T) / rho
         ends.append(p)
     u = np.linspace(0.0, 1.0, n)
-    phi = ends[0] + u * (ends[1] - ends[0])
-    P, T = neutral_offset(kin, theta, offset, phi)
-    ea = Ca - P[0]
-    eb = Cb - P[-1]
-    pts = P + (1.0 - u)[:, None] * ea + u[:, None] * eb
-    # tangent of the blended curve: d/du of the above, by central differences on u
+    span = ends[1] - ends[0]                                        # (Z,)
+    phi = ends[0][:, None] + u[None, :] * span[:, None]             # (Z, n)
+    P, _ = neutral_offset(kin, theta, offset, phi.ravel())
+    P = P.reshape(*phi.shape, 2)
+    ea, eb = Ca - P[:, 0], Cb - P[:, -1]
+    pts = P + (1.0 - u)[None, :, None] * ea[:, None, :] + u[None, :, None] * eb[:, None, :]
     h = 1e-6
-    Pp, _ = neutral_offset(kin, theta, offset, phi + h * (ends[1] - ends[0]))
-    Pm, _ = neutral_offset(kin, theta, offset, phi - h * (ends[1] - ends[0]))
-    d = (Pp - Pm) / (2 * h) + (eb - ea)
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return Segment("curve", pts, d, "root-land", tooth)
+    Pp = neutral_offset(kin, theta, offset, (phi + h * span[:, None]).ravel())[0].reshape(P.shape)
+    Pm = neutral_offset(kin, theta, offset, (phi - h * span[:, None]).ravel())[0].reshape(P.shape)
+    d = (Pp - Pm) / (2 * h) + (eb - ea)[:, None, :]
+    d /= np.linalg.norm(d, axis=2, keepdims=True)
+    pts[:, 0], pts[:, -1] = Ca, Cb
+    return [Segment("curve", pts[i], d[i], "root-land", i) for i in range(len(Ca))]
