@@ -26,7 +26,7 @@ from hdgear.pipeline import build
 from hdgear.progress import Progress
 t_imp = time.perf_counter() - t0
 d = load_design(sys.argv[1]) if sys.argv[1] != "-" else default_design()
-p = Progress(quiet=True)
+p = Progress(silent=True)
 r = build(d, sys.argv[2], progress=p)
 times = dict(p.times); times["imports"] = t_imp; times["process total"] = time.perf_counter() - t0
 print(json.dumps(times))

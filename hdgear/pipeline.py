@@ -55,7 +55,7 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
     with_3d : bool
         Also run the manifold3d check (2D always runs).
     """
-    progress = progress or Progress(quiet=True)
+    progress = progress or Progress(silent=True)
     out_dir = Path(out_dir) if out_dir is not None else default_output_dir(design)
     parent = out_dir.resolve().parent
     try:

@@ -26,15 +26,19 @@ class Progress:
     live : bool or None
         Redraw one line with a progress bar; None means "if ``stream`` is a terminal".
     quiet : bool
-        Only errors (and the caller's final summary) are shown.
+        Plain log lines, one per finished stage, even on a terminal (no live bar).
+    silent : bool
+        Nothing at all (library use).
     verbose : bool
-        Also show detail lines (``detail``).
+        Also show detail lines and per-unit progress.
     """
 
-    def __init__(self, stream=None, live: bool | None = None, quiet: bool = False, verbose: bool = False):
+    def __init__(self, stream=None, live: bool | None = None, quiet: bool = False, verbose: bool = False,
+                 silent: bool = False):
         self.stream = stream or sys.stderr
-        self.live = (hasattr(self.stream, "isatty") and self.stream.isatty()) if live is None else live
-        self.quiet = quiet
+        tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.live = (tty if live is None else live) and not quiet
+        self.quiet = silent
         self.verbose = verbose
         self.times: dict[str, float] = {}
         self._stage: str | None = None

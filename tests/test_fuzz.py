@@ -116,7 +116,7 @@ def _cli_build(design_path: Path, out: Path, timeout=600):
             assert (out / name).is_file(), name
         return "built"
     assert proc.returncode in (2, 3, 4), (proc.returncode, proc.stderr[-2000:])
-    assert proc.stderr.strip().count("\n") == 0 and "error:" in proc.stderr
+    assert "error:" in proc.stderr.strip().splitlines()[-1]
     assert not out.exists()
     return "refused"
 

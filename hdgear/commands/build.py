@@ -20,7 +20,8 @@ def add_arguments(p) -> None:
     p.add_argument("--angles", type=int, metavar="N",
                    help="wave-generator angles checked over one mesh period (default: design's check.angles)")
     p.add_argument("--no-3d", action="store_true", help="skip the manifold3d check (2D check only)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress, only the summary")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="plain log lines, one per stage, instead of the live progress display")
     p.add_argument("-v", "--verbose", action="store_true", help="detail lines and tracebacks on errors")
 
 
@@ -41,9 +42,8 @@ def run(args) -> int:
     signal.signal(signal.SIGTERM, _term)
 
     progress = Progress(quiet=args.quiet, verbose=args.verbose)
-    if not args.quiet:
-        print(f"hdgear build: {design.name} (m = {design.gear.module} mm, "
-              f"{design.gear.z_flex}/{design.gear.z_circ} teeth)", file=sys.stderr)
+    print(f"hdgear build: {design.name} (m = {design.gear.module} mm, "
+          f"{design.gear.z_flex}/{design.gear.z_circ} teeth)", file=sys.stderr)
     result = build(design, args.output, angles=args.angles, with_3d=not args.no_3d, progress=progress)
     print(summary(result))
     return result.exit_code
