@@ -7,7 +7,7 @@ flexspline's pitch diameter D = m·Zr (for the paper's design D = 63.3 mm):
 |----------------------------------|----------------------------------------------|
 | tooth width (flexspline, CS, WG) | 0.12·D, rounded to 0.5 mm, at least 3 mm      |
 | cup length                       | 0.6·D                                        |
-| cup wall                         | d (the wall under the teeth)                 |
+| cup wall (behind the rim)        | 0.8·d, thinner than the rim (wall under the teeth d) |
 | diaphragm thickness              | max(2.5·d, 0.6 mm)                           |
 | hub diameter / length            | 0.40·D / 0.08·D                              |
 | hub bore                         | 0.15·D                                       |
@@ -51,7 +51,7 @@ def resolve(design: "Design") -> dict[str, dict[str, Any]]:
     fs_vals = {
         "width": width,
         "cup_length": pick(fs.cup_length, _round(0.6 * D)),
-        "wall": pick(fs.wall, fs.d),
+        "wall": pick(fs.wall, _round(0.8 * fs.d, 0.01)),
         "diaphragm_thickness": pick(fs.diaphragm_thickness, _round(max(2.5 * fs.d, 0.6), 0.05)),
         "hub_diameter": hub_d,
         "hub_length": pick(fs.hub_length, _round(0.08 * D)),
@@ -90,12 +90,18 @@ def validate(design: "Design") -> None:
             elif not value > 0.0:
                 raise DesignError(f"{section}.{key}", value, "must be positive")
     r_inner = dv.r_inner_flex
-    if fs["wall"] > dv.r_root_flex - r_inner + dv.hf + dv.ha:
-        raise DesignError("flexspline.wall", fs["wall"], "is thicker than the toothed rim")
-    if fs["cup_length"] < fs["width"] + fs["diaphragm_thickness"]:
+    d = design.flexspline.d
+    if fs["wall"] > d - 0.01 * d:
+        # the rim (wall d under the teeth) ends in a shoulder onto the thinner cup wall; a wall as
+        # thick as the rim would put the wall's outer cylinder on the tooth roots
+        raise DesignError("flexspline.wall", fs["wall"],
+                          f"must be thinner than d = {d:.4g} mm, the wall under the teeth "
+                          f"(at most {0.99 * d:.4g} mm)")
+    if fs["cup_length"] < fs["width"] + fs["diaphragm_thickness"] + fs["hub_length"]:
         raise DesignError("flexspline.cup_length", fs["cup_length"],
-                          f"must be at least width + diaphragm_thickness = "
-                          f"{fs['width'] + fs['diaphragm_thickness']:.4g} mm")
+                          f"must be at least width + diaphragm_thickness + hub_length = "
+                          f"{fs['width'] + fs['diaphragm_thickness'] + fs['hub_length']:.4g} mm "
+                          "(the hub inside the cup must end before the toothed rim)")
     if fs["hub_diameter"] >= 2.0 * r_inner:
         raise DesignError("flexspline.hub_diameter", fs["hub_diameter"],
                           f"must be smaller than the cup's inner diameter {2 * r_inner:.4g} mm")

@@ -1,0 +1,265 @@
+"""The three solids, built face by face (see :mod:`hdgear.cad.topo` for the conventions).
+
+All parts stand on the gear axis (Z) with their lowest face at z = 0, mm:
+
+* circular spline: internal-toothed ring z ∈ [0, width], outer cylinder, bolt holes;
+* flexspline, cup type: toothed rim z ∈ [0, width] at the open end, the cup wall
+  (thickness ``wall`` < d, flush with the rim's bore) up to z = cup_length, the
+  diaphragm z ∈ [cup_length − diaphragm_thickness, cup_length], and the hub boss
+  inside the cup with its bore and bolt holes; ring type: the toothed rim alone;
+* wave generator: the elliptical plug z ∈ [0, width] with its bore, major axis on X.
+
+End faces next to teeth are split per tooth into sector faces (radial lines from
+the middle of each tooth or land out to a split circle) plus one annulus: one
+plane face carrying every tooth is what makes meshing slow (CAD-NOTES §4).
+Every volume is checked against the exact one (:mod:`hdgear.cad.exact`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+from OCP.gp import gp_Vec
+from OCP.TopAbs import TopAbs_FACE
+from OCP.TopoDS import TopoDS_Shape
+
+from ..errors import KernelError
+from . import exact
+from .profile import Profile, circular_spline_profile, flexspline_profile, wave_generator_profile
+from .topo import Loop, Prism, ShellBuilder, check_solid, count, make_wire, planar_face, reverse_loop
+from .wires import circle_edge, line_edge, profile_edges, vertex
+
+__all__ = ["Part", "circular_spline_solid", "flexspline_solid", "wave_generator_solid", "build_parts"]
+
+
+@dataclass
+class Part:
+    """A built solid with what was measured building it.
+
+    Attributes
+    ----------
+    name : str
+    shape : TopoDS_Solid
+    profile : Profile the toothed (or plug) outline it was made from
+    volume : float, mm³ (OCC, adaptive integration)
+    exact_volume : float, mm³ (from the exact profile; see :mod:`hdgear.cad.exact`)
+    report : dict (faces, times, …)
+    """
+
+    name: str
+    shape: TopoDS_Shape
+    profile: Profile
+    volume: float
+    exact_volume: float
+    report: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------ shared pieces
+def _circle_loop(center, radius: float, z: float, ccw: bool) -> Loop:
+    """A full circle as a one-edge loop, its seam vertex on the +X side of its centre."""
+    v = vertex((center[0] + radius, center[1]), z)
+    return [(circle_edge(center, radius, v, v, ccw, z, "a circle"), True)]
+
+
+def _bolt_loops(count_: int, circle_d: float, hole_d: float, z: float, phase: float) -> list[Loop]:
+    out = []
+    for k in range(count_):
+        a = phase + 2.0 * math.pi * k / count_
+        c = (0.5 * circle_d * math.cos(a), 0.5 * circle_d * math.sin(a))
+        out.append(_circle_loop(c, 0.5 * hole_d, z, ccw=False))
+    return out
+
+
+class _ToothedLayer:
+    """End faces of a toothed band at one height: one sector per tooth and the split circle.
+
+    ``verts``/``edges`` are the toothed loop at this height (counter-clockwise,
+    ``per`` pieces per sector, sector j starting at vertex j·per). Radial lines run
+    from each sector's first vertex to the split circle of radius ``r_split``.
+    """
+
+    def __init__(self, verts, edges, per: int, z: float, r_split: float, toothed_inside: bool):
+        n = len(edges) // per
+        self.z = z
+        pts = []
+        from OCP.BRep import BRep_Tool
+        for j in range(n):
+            p = BRep_Tool.Pnt_s(verts[j * per])
+            pts.append((p.X(), p.Y()))
+        ang = [math.atan2(y, x) for x, y in pts]
+        self.split_verts = [vertex((r_split * math.cos(a), r_split * math.sin(a)), z) for a in ang]
+        self.radials = [line_edge(verts[j * per], self.split_verts[j], "a sector line") for j in range(n)]
+        self.arcs = [circle_edge((0.0, 0.0), r_split, self.split_verts[j], self.split_verts[(j + 1) % n],
+                                 True, z, "the split circle") for j in range(n)]
+        self.sectors = []
+        for j in range(n):
+            k = (j + 1) % n
+            teeth = [(edges[j * per + i], True) for i in range(per)]
+            if toothed_inside:      # split circle outside the teeth: teeth backwards, arc forwards
+                loop = ([(self.arcs[j], True), (self.radials[k], False)] + reverse_loop(teeth)
+                        + [(self.radials[j], True)])
+            else:                   # split circle inside: teeth forwards, arc backwards
+                loop = teeth + [(self.radials[k], True), (self.arcs[j], False), (self.radials[j], False)]
+            self.sectors.append(planar_face(z, loop))
+
+    def split_loop(self, ccw: bool = True) -> Loop:
+        loop = [(a, True) for a in self.arcs]
+        return loop if ccw else reverse_loop(loop)
+
+
+def _split_radius(inner: float, outer: float) -> float:
+    return 0.5 * (inner + outer)
+
+
+# ----------------------------------------------------------------- circular spline
+def circular_spline_solid(solution, profile: Profile | None = None) -> Part:
+    """The circular spline: toothed bore, outer cylinder, bolt holes; z ∈ [0, width]."""
+    t0 = time.perf_counter()
+    prof = circular_spline_profile(solution) if profile is None else profile
+    t_fit = time.perf_counter() - t0
+    dims = solution.design.resolved_values()["circular_spline"]
+    w, R = dims["width"], 0.5 * dims["outer_diameter"]
+    n_bolts = dims["bolt_count"]
+    r_ded = solution.flank.r_ded
+    r_bolt_in = 0.5 * (dims["bolt_circle_diameter"] - dims["bolt_diameter"]) if n_bolts else R
+    r_split = _split_radius(r_ded, r_bolt_in)
+    per = prof.report["pieces_per_space"]
+    phase = math.pi / solution.design.gear.z_circ if n_bolts else 0.0
+
+    verts, edges = profile_edges(prof, 0.0)
+    teeth_loop = [(e, True) for e in edges]
+    shell = ShellBuilder()
+    # walls, each with the material on its left
+    bore = Prism(reverse_loop(teeth_loop), w)
+    outer = Prism(_circle_loop((0, 0), R, 0.0, True), w)
+    holes = [Prism(h, w) for h in _bolt_loops(n_bolts, dims["bolt_circle_diameter"], dims["bolt_diameter"],
+                                                0.0, phase)]
+    for p in [bore, outer, *holes]:
+        shell.add_all(p.faces())
+    # end faces: per-space sectors and an annulus with the bolt holes, bottom (reversed) and top
+    top_verts, top_edges = _swept(bore, verts, edges)
+    for z, vs, es, out_loop, hole_loops, rev in (
+            (0.0, verts, edges, outer.loop, [h.loop for h in holes], True),
+            (w, top_verts, top_edges, outer.top_loop(), [h.top_loop() for h in holes], False)):
+        layer = _ToothedLayer(vs, es, per, z, r_split, toothed_inside=True)
+        shell.add_all(layer.sectors, reverse=rev)
+        shell.add(planar_face(z, out_loop, [layer.split_loop(ccw=False)] + hole_loops), reverse=rev)
+    solid = shell.solid()
+    t_build = time.perf_counter() - t0 - t_fit
+    v_exact = exact.circular_spline_volume(solution)
+    v = check_solid(solid, "circular spline", v_exact)
+    return Part("circular_spline", solid, prof, v, v_exact,
+                {"faces": count(solid, TopAbs_FACE), "fit_s": t_fit, "build_s": t_build,
+                 "check_s": time.perf_counter() - t0 - t_fit - t_build, "split_radius": r_split})
+
+
+def _swept(prism: Prism, verts, edges):
+    """Top copies of a loop's vertices and edges, each edge oriented as its bottom original."""
+    from OCP.TopAbs import TopAbs_FORWARD
+    from OCP.TopExp import TopExp
+    from OCP.TopoDS import TopoDS
+    top_v = [TopoDS.Vertex_s(prism.maker.LastShape(v)) for v in verts]
+    top_e = []
+    for k, e in enumerate(edges):
+        t = TopoDS.Edge_s(prism.top(e).Oriented(TopAbs_FORWARD))
+        if not TopExp.FirstVertex_s(t, True).IsSame(top_v[k]):
+            raise KernelError("a swept edge runs against its original; the wall's topology is inconsistent")
+        top_e.append(t)
+    return top_v, top_e
+
+
+# ---------------------------------------------------------------------- flexspline
+def flexspline_solid(solution, profile: Profile | None = None) -> Part:
+    """The flexspline as manufactured (undeformed): cup or ring per ``flexspline.type``."""
+    t0 = time.perf_counter()
+    d = solution.design
+    prof = flexspline_profile(solution) if profile is None else profile
+    t_fit = time.perf_counter() - t0
+    v = d.resolved_values()["flexspline"]
+    w = v["width"]
+    r_i = d.derived.r_inner_flex
+    r_o = r_i + v["wall"]                      # the cup wall's outer radius, also the split circle
+    per = 7                                     # half root land, 5 tooth pieces, half root land
+    cup = d.flexspline.type == "cup"
+    L, t, h = v["cup_length"], v["diaphragm_thickness"], v["hub_length"]
+
+    verts, edges = profile_edges(prof, 0.0)
+    shell = ShellBuilder()
+    teeth = Prism([(e, True) for e in edges], w)
+    inner = Prism(_circle_loop((0, 0), r_i, 0.0, ccw=False), (L - t) if cup else w)
+    shell.add_all(teeth.faces())
+    shell.add_all(inner.faces())
+    top_verts, top_edges = _swept(teeth, verts, edges)
+    bottom = _ToothedLayer(verts, edges, per, 0.0, r_o, toothed_inside=False)
+    top = _ToothedLayer(top_verts, top_edges, per, w, r_o, toothed_inside=False)
+    shell.add_all(bottom.sectors, reverse=True)
+    shell.add(planar_face(0.0, bottom.split_loop(), [inner.loop]), reverse=True)
+    shell.add_all(top.sectors)
+    if not cup:
+        shell.add(planar_face(w, top.split_loop(), [inner.top_loop()]))
+    else:
+        _cup_body(shell, d, v, top, inner, r_o)
+    solid = shell.solid()
+    t_build = time.perf_counter() - t0 - t_fit
+    v_exact = exact.flexspline_volume(solution)
+    vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact)
+    return Part("flexspline", solid, prof, vol, v_exact,
+                {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
+                 "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build})
+
+
+def _cup_body(shell: ShellBuilder, d, v: dict, rim_top: _ToothedLayer, inner: Prism, r_o: float) -> None:
+    """Wall, diaphragm and hub behind the toothed rim, sharing the rim's top split circle and bore."""
+    w, L, t, h = v["width"], v["cup_length"], v["diaphragm_thickness"], v["hub_length"]
+    r_hub, r_bore = 0.5 * v["hub_diameter"], 0.5 * v["bore_diameter"]
+    z_hub = L - t - h                                    # the hub's free end face
+    wall = Prism(rim_top.split_loop(ccw=True), L - w)    # material inside: counter-clockwise
+    hub = Prism(_circle_loop((0, 0), r_hub, z_hub, ccw=True), h)
+    bore = Prism(_circle_loop((0, 0), r_bore, z_hub, ccw=False), t + h)
+    n = v["bolt_count"]
+    phase = math.pi / n if n else 0.0
+    bolts = [Prism(b, t + h) for b in _bolt_loops(n, v["bolt_circle_diameter"], v["bolt_diameter"], z_hub, phase)]
+    for p in [wall, hub, bore, *bolts]:
+        shell.add_all(p.faces())
+    # the diaphragm's inside face (facing the open end) between the hub and the wall's bore
+    shell.add(planar_face(L - t, reverse_loop(inner.top_loop()), [reverse_loop(hub.top_loop())]), reverse=True)
+    # the hub's end face with the bore and the bolt holes
+    shell.add(planar_face(z_hub, hub.loop, [bore.loop] + [b.loop for b in bolts]), reverse=True)
+    # the closed end's outer face
+    shell.add(planar_face(L, wall.top_loop(), [bore.top_loop()] + [b.top_loop() for b in bolts]))
+
+
+# ------------------------------------------------------------------ wave generator
+def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
+    """The wave generator's elliptical plug with its bore, z ∈ [0, width], major axis on X."""
+    t0 = time.perf_counter()
+    d = solution.design
+    prof = wave_generator_profile(solution) if profile is None else profile
+    t_fit = time.perf_counter() - t0
+    v = d.resolved_values()["wave"]
+    verts, edges = profile_edges(prof, 0.0)
+    outer = Prism([(e, True) for e in edges], v["width"])
+    bore = Prism(_circle_loop((0, 0), 0.5 * v["bore_diameter"], 0.0, ccw=False), v["width"])
+    shell = ShellBuilder()
+    shell.add_all(outer.faces())
+    shell.add_all(bore.faces())
+    shell.add(planar_face(0.0, outer.loop, [bore.loop]), reverse=True)
+    shell.add(planar_face(v["width"], outer.top_loop(), [bore.top_loop()]))
+    solid = shell.solid()
+    t_build = time.perf_counter() - t0 - t_fit
+    v_exact = exact.wave_generator_volume(solution)
+    vol = check_solid(solid, "wave generator", v_exact)
+    return Part("wave_generator", solid, prof, vol, v_exact,
+                {"faces": count(solid, TopAbs_FACE), "fit_s": t_fit, "build_s": t_build,
+                 "check_s": time.perf_counter() - t0 - t_fit - t_build})
+
+
+def build_parts(solution) -> dict[str, Part]:
+    """The three parts, keyed ``flexspline``, ``circular_spline``, ``wave_generator``."""
+    return {"flexspline": flexspline_solid(solution), "circular_spline": circular_spline_solid(solution),
+            "wave_generator": wave_generator_solid(solution)}

@@ -1,0 +1,267 @@
+"""Manufacturing profiles: closed chains of exact arcs, lines and fitted B-splines (numpy only).
+
+A :class:`Profile` is what the solids, the DXF and the CSV are made from. Its
+pieces are in the gear frame (mm, counter-clockwise); piece k ends exactly where
+piece k + 1 starts, and the topology is by index (the kernel gives each junction
+one vertex), so round-off between rotated copies never opens a gap.
+
+* circular spline: every flank piece is fitted once (:mod:`hdgear.cad.fit`) in
+  tooth space 0 and rotated onto every other space (the fit and its measured
+  deviation are the same for all); the left flank is the mirror image of the
+  right one; the root land is an exact arc and the tip land is two exact arcs
+  split at the middle of the tooth, where the per-tooth end faces meet; a
+  radial piece is an exact line.
+* flexspline (undeformed): every piece is an exact arc (the double-arc flanks,
+  tip and root lands), the root land split at its middle.
+* wave generator: the deformed neutral ellipse offset inward by d/2 plus the
+  bearing section, as four fitted B-spline quarters (a Geom_OffsetCurve would be
+  exact in OCC, but DXF and most CAM have no offset curve; the fit is measured).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..geometry.outline import mirror_s2
+from .fit import FittedCurve, fit_curve
+
+__all__ = ["Piece", "Profile", "circular_spline_profile", "flexspline_profile", "wave_generator_profile",
+           "ellipse_offset"]
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One edge of a profile.
+
+    Attributes
+    ----------
+    kind : ``"bspline"``, ``"arc"`` or ``"line"``
+    start, end : ndarray (2,), mm
+    curve : FittedCurve for a B-spline
+    center, radius, ccw : the circle of an arc and its sense of travel
+    label : what the piece is (``"flank:envelope3"``, ``"tip-land"``, …)
+    tooth : tooth or tooth-space index, -1 if none
+    """
+
+    kind: str
+    start: np.ndarray
+    end: np.ndarray
+    curve: FittedCurve | None = None
+    center: np.ndarray | None = None
+    radius: float | None = None
+    ccw: bool = True
+    label: str = ""
+    tooth: int = -1
+
+    def transformed(self, R: np.ndarray, tooth: int | None = None) -> "Piece":
+        """Under the linear map R (rotation, or a mirror, which flips an arc's sense)."""
+        flip = np.linalg.det(R) < 0
+        return replace(self, start=R @ self.start, end=R @ self.end,
+                       curve=None if self.curve is None else self.curve.transformed(R),
+                       center=None if self.center is None else R @ self.center,
+                       ccw=(not self.ccw) if flip else self.ccw,
+                       tooth=self.tooth if tooth is None else tooth)
+
+    def reversed(self) -> "Piece":
+        return replace(self, start=self.end, end=self.start,
+                       curve=None if self.curve is None else self.curve.reversed(), ccw=not self.ccw)
+
+    @property
+    def sweep(self) -> float:
+        """Signed angle of an arc, rad."""
+        a0 = np.arctan2(*(self.start - self.center)[::-1])
+        a1 = np.arctan2(*(self.end - self.center)[::-1])
+        d = (a1 - a0) % (2.0 * np.pi)
+        if d == 0.0:
+            d = 2.0 * np.pi
+        return d if self.ccw else d - 2.0 * np.pi
+
+    def midpoint(self) -> np.ndarray:
+        if self.kind == "arc":
+            a0 = np.arctan2(*(self.start - self.center)[::-1]) + 0.5 * self.sweep
+            return self.center + self.radius * np.array([np.cos(a0), np.sin(a0)])
+        return self.sample(3)[1]
+
+    def sample(self, n: int) -> np.ndarray:
+        """n points from start to end (exact for arcs and lines; on the fitted spline otherwise)."""
+        u = np.linspace(0.0, 1.0, n)
+        if self.kind == "line":
+            return self.start + u[:, None] * (self.end - self.start)
+        if self.kind == "arc":
+            a0 = np.arctan2(*(self.start - self.center)[::-1])
+            a = a0 + u * self.sweep
+            p = self.center + self.radius * np.stack([np.cos(a), np.sin(a)], -1)
+            p[0], p[-1] = self.start, self.end
+            return p
+        return self.curve.spline(u)
+
+    def length(self) -> float:
+        if self.kind == "arc":
+            return abs(self.sweep) * self.radius
+        return float(np.linalg.norm(np.diff(self.sample(200), axis=0), axis=1).sum())
+
+
+@dataclass
+class Profile:
+    """A closed counter-clockwise chain of pieces and what was measured making it."""
+
+    pieces: list[Piece]
+    name: str = ""
+    teeth: int = 0
+    report: dict = field(default_factory=dict)
+
+    def polygon(self, max_chord: float = 0.005) -> np.ndarray:
+        """Closed polygon (first point not repeated), mm."""
+        out = []
+        for p in self.pieces:
+            n = max(4, int(np.ceil(p.length() / max_chord)) + 1)
+            out.append(p.sample(n)[:-1])
+        return np.concatenate(out)
+
+    def max_gap(self) -> float:
+        ends = np.array([p.end for p in self.pieces])
+        starts = np.array([p.start for p in self.pieces[1:] + self.pieces[:1]])
+        return float(np.linalg.norm(ends - starts, axis=1).max())
+
+
+def _arc(center, radius, start, end, ccw, label, tooth=-1) -> Piece:
+    return Piece("arc", np.asarray(start, float), np.asarray(end, float), center=np.asarray(center, float),
+                 radius=float(radius), ccw=bool(ccw), label=label, tooth=tooth)
+
+
+def _rot(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+def _polar(r: float, a: float) -> np.ndarray:
+    return np.array([r * np.cos(a), r * np.sin(a)])
+
+
+# ----------------------------------------------------------------- circular spline
+def circular_spline_profile(solution, tol: float | None = None, degree: int = 3) -> Profile:
+    """The circular spline's toothed bore, every flank piece fitted within ``tol`` (mm).
+
+    ``report`` holds per-piece poles and deviations and ``max_deviation_um``.
+    """
+    flank = solution.flank
+    z = solution.design.gear.z_circ
+    tol = solution.design.export.spline_tol if tol is None else tol
+    right: list[Piece] = []
+    rows = []
+    for piece in flank.pieces:
+        label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
+        ends, _ = flank.evaluate_piece(piece, [piece.t0, piece.t1])
+        a, b = mirror_s2(ends[0]), mirror_s2(ends[1])
+        if piece.kind == "radial":
+            right.append(Piece("line", a, b, label=label))
+            rows.append({"label": label, "poles": 2, "deviation_um": 0.0})
+            continue
+
+        def evaluate(t, piece=piece):
+            X, T = flank.evaluate_piece(piece, t)
+            return mirror_s2(X), mirror_s2(T)
+
+        fc = fit_curve(evaluate, piece.t0, piece.t1, tol, degree=degree)
+        # the fit's end points are the exact ones; use them bit for bit
+        right.append(Piece("bspline", fc.poles[0].copy(), fc.poles[-1].copy(), curve=fc, label=label))
+        rows.append({"label": label, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3,
+                     "check_points": fc.samples})
+    for p, q in zip(right[:-1], right[1:]):              # junctions: one point each
+        object.__setattr__(q, "start", p.end)
+    mirror = np.diag([1.0, -1.0])
+    left = [p.transformed(mirror) for p in right]        # addendum → root, below the X axis
+    pitch = 2.0 * np.pi / z
+    root = _arc((0, 0), flank.r_ded, left[-1].end, right[-1].end, True, "root-land")
+    down = [p.reversed() for p in reversed(right)]
+    psi_add = float(np.arctan2(right[0].start[1], right[0].start[0]))
+    mid = _polar(flank.r_add, pitch / 2.0)
+    tip_a = _arc((0, 0), flank.r_add, down[-1].end, mid, True, "tip-land")
+    tip_b_end = _rot(pitch) @ left[0].start
+    tip_b = _arc((0, 0), flank.r_add, mid, tip_b_end, True, "tip-land")
+    # a space spans the half tip land before it … the half after it; pieces of space j start at
+    # the middle of the tooth at angle (j - 1/2)·pitch
+    unit = [tip_b.transformed(_rot(-pitch))] + left + [root] + down + [tip_a]
+    pieces = []
+    for j in range(z):
+        R = _rot(j * pitch)
+        pieces.extend(p.transformed(R, tooth=j) for p in unit)
+    prof = Profile(pieces, name="circular_spline", teeth=z)
+    poles = sum(r["poles"] for r in rows if r["label"] != "flank:radial")
+    prof.report = {
+        "pieces_per_flank": rows,
+        "poles_per_flank": poles,
+        "bspline_degree": degree,
+        "max_deviation_um": max(r["deviation_um"] for r in rows),
+        "spline_tol_um": tol * 1e3,
+        "pieces_per_space": len(unit),
+        "edges": len(pieces),
+        "psi_add": psi_add,
+    }
+    return prof
+
+
+# ---------------------------------------------------------------------- flexspline
+def flexspline_profile(solution) -> Profile:
+    """The undeformed flexspline's toothed outer boundary: exact arcs only, root lands split at the middle."""
+    outline = solution.flexspline_outline()
+    pieces: list[Piece] = []
+    for s in outline.segments:
+        if s.kind != "arc":
+            raise ValueError(f"undeformed flexspline segment {s.label} is not an arc")
+        ccw = s.sweep > 0
+        if s.label == "root-land":
+            a0 = np.arctan2(s.start[1], s.start[0])
+            am = a0 + 0.5 * s.sweep
+            m = _polar(s.radius, am)
+            pieces.append(_arc(s.center, s.radius, s.start, m, ccw, "root-land", s.tooth))
+            pieces.append(_arc(s.center, s.radius, m, s.end, ccw, "root-land", s.tooth))
+        else:
+            pieces.append(_arc(s.center, s.radius, s.start, s.end, ccw, s.label, s.tooth))
+    # start at the middle of the root land before tooth 0 so that a tooth's pieces are contiguous
+    k = next(i for i in range(len(pieces) - 1, -1, -1) if pieces[i].label == "root-land")
+    pieces = pieces[k:] + pieces[:k]
+    for p, q in zip(pieces, pieces[1:] + pieces[:1]):
+        object.__setattr__(q, "start", p.end)
+    return Profile(pieces, name="flexspline", teeth=solution.design.gear.z_flex,
+                   report={"kind": "exact arcs", "max_deviation_um": 0.0, "edges": len(pieces)})
+
+
+# ------------------------------------------------------------------ wave generator
+def ellipse_offset(a: float, b: float, offset: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points and unit tangents of the ellipse (a cos t, b sin t) offset by ``offset`` along its outward normal."""
+    t = np.asarray(t, float)
+    P = np.stack([a * np.cos(t), b * np.sin(t)], -1)
+    D = np.stack([-a * np.sin(t), b * np.cos(t)], -1)
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    N = np.stack([D[:, 1], -D[:, 0]], -1)
+    return P + offset * N, D
+
+
+def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) -> Profile:
+    """The plug's outer contour: the neutral ellipse offset by −(d/2 + bearing section), four fitted quarters.
+
+    The offset of an ellipse is not an ellipse; each quarter is fitted to the exact
+    offset points (:func:`ellipse_offset`) and its deviation measured.
+    """
+    d = solution.design
+    tol = d.export.spline_tol if tol is None else tol
+    dv = d.derived
+    bearing = d.resolved_values()["wave"]["bearing_section"]
+    offset = -(d.flexspline.d / 2.0 + bearing)
+    pieces, rows = [], []
+    for q in range(4):
+        t0, t1 = q * np.pi / 2.0, (q + 1) * np.pi / 2.0
+        fc = fit_curve(lambda t: ellipse_offset(dv.a, dv.b, offset, t), t0, t1, tol, degree=degree,
+                       fit_samples=200, check_samples=4000)
+        pieces.append(Piece("bspline", fc.poles[0].copy(), fc.poles[-1].copy(), curve=fc,
+                            label="plug", tooth=q))
+        rows.append({"quarter": q, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3})
+    # exact closure: the quarters meet on the axes at the exact offset points
+    for p, q in zip(pieces, pieces[1:] + pieces[:1]):
+        object.__setattr__(q, "start", p.end)
+    return Profile(pieces, name="wave_generator", teeth=0,
+                   report={"quarters": rows, "max_deviation_um": max(r["deviation_um"] for r in rows),
+                           "offset_mm": offset, "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3})
