@@ -119,7 +119,7 @@ class ShellBuilder:
         return solid
 
 
-def volume(shape: TopoDS_Shape, eps: float = 1e-9) -> float:
+def volume(shape: TopoDS_Shape, eps: float = 1e-6) -> float:
     """Volume by adaptive Gauss integration to relative error ``eps`` (CAD-NOTES §7), mm³."""
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(shape, props, eps, True)
