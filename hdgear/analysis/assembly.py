@@ -1,0 +1,249 @@
+"""The assembled state: every flexspline tooth against the fixed circular spline (ALGORITHM.md §7).
+
+An :class:`Assembly` pairs the flexspline of one solution with the circular
+spline of the same or of another solution (the ``--against`` case) and builds,
+at any wave-generator angle θ, the :class:`AssembledState`: the tooth frames,
+the tooth-space each tooth sits in, and the deformed flexspline outline as a
+dense polygon. The outline is the one :func:`hdgear.geometry.gears.flexspline_outline`
+builds (rigid double-arc teeth carried by the neutral curve, root lands on the
+neutral curve offset by d/2, blended onto the teeth's root corners), computed
+here for all teeth at once so that a check over many angles stays fast; a test
+holds the two equal to round-off.
+
+Polygons are sampled so that no chord lies further than ``sag`` from the exact
+curve (every vertex lies on it), which bounds the false overlap two touching
+polygons can show by twice the sag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ..errors import DesignError
+from ..geometry.gears import flexspline_tooth_segments, neutral_offset
+from ..geometry.outline import Segment
+from ..solution import Solution
+from ..tolerances import TOLERANCES
+
+__all__ = ["Assembly", "AssembledState", "chord_for_sag", "mesh_period"]
+
+#: Default chord sag of every polygon the checks use, mm (1/20 of the interference tolerance).
+DEFAULT_SAG = TOLERANCES.interference / 20.0
+
+
+def chord_for_sag(radius: float, sag: float) -> float:
+    """Longest chord of a circle of ``radius`` whose sagitta is at most ``sag`` (mm)."""
+    return float(np.sqrt(8.0 * radius * sag))
+
+
+def mesh_period(z_circ: int) -> float:
+    """The assembled state repeats every 2π/Zc of the wave-generator angle (rad)."""
+    return 2.0 * np.pi / z_circ
+
+
+def _densify_arc(seg: Segment, sag: float) -> np.ndarray:
+    """Points of an arc segment, first to last, chords no longer than the sag allows."""
+    sw = seg.sweep
+    n = max(2, int(np.ceil(abs(sw) * seg.radius / chord_for_sag(seg.radius, sag)))) + 1
+    a0 = np.arctan2(*(seg.points[0] - seg.center)[::-1])
+    t = a0 + np.linspace(0.0, sw, n)
+    pts = seg.center + seg.radius * np.stack([np.cos(t), np.sin(t)], -1)
+    pts[0], pts[-1] = seg.points[0], seg.points[-1]
+    return pts
+
+
+@dataclass(frozen=True)
+class AssembledState:
+    """The assembly at one wave-generator angle (gear frame, mm, rad).
+
+    Attributes
+    ----------
+    theta : float
+        Wave-generator angle.
+    origin, axis : ndarray, shape (Zr, 2)
+        Each flexspline tooth's origin on the neutral curve and its outward unit axis.
+    phi : ndarray, shape (Zr,)
+        Polar angle of each tooth from the wave generator's major axis, in (−π, π].
+    space : ndarray of int, shape (Zr,)
+        Index j of the circular-spline tooth space each tooth sits in (nearest space axis).
+    teeth : ndarray, shape (Zr, K, 2)
+        Each tooth's boundary, left root corner C to right root corner C.
+    lands : ndarray, shape (Zr, L, 2)
+        Root land i runs from tooth i's right corner to tooth i+1's left corner.
+    inner_wall : ndarray, shape (M, 2)
+        The flexspline's inner wall (neutral curve offset by −d/2), counter-clockwise.
+    """
+
+    theta: float
+    origin: np.ndarray
+    axis: np.ndarray
+    phi: np.ndarray
+    space: np.ndarray
+    teeth: np.ndarray
+    lands: np.ndarray
+    inner_wall: np.ndarray
+
+    @property
+    def outline(self) -> np.ndarray:
+        """The closed deformed outline polygon, counter-clockwise, first point not repeated, (N, 2)."""
+        z, k, _ = self.teeth.shape
+        both = np.concatenate([self.teeth[:, :-1], self.lands[:, :-1]], axis=1)
+        return both.reshape(-1, 2)
+
+
+
+class Assembly:
+    """The flexspline of ``flexspline`` meshing with the circular spline of ``circular_spline``.
+
+    Parameters
+    ----------
+    flexspline : Solution
+        Supplies the flexspline tooth and the wave generator (the kinematics).
+    circular_spline : Solution, optional
+        Supplies the circular spline (default: the same solution). Module and
+        tooth numbers must match.
+    sag : float
+        Largest chord sagitta of the polygons built here, mm.
+    """
+
+    def __init__(self, flexspline: Solution, circular_spline: Solution | None = None,
+                 sag: float = DEFAULT_SAG):
+        self.fs = flexspline
+        self.cs = circular_spline if circular_spline is not None else flexspline
+        self.sag = float(sag)
+        g1, g2 = self.fs.design.gear, self.cs.design.gear
+        for name in ("module", "z_flex", "z_circ"):
+            if getattr(g1, name) != getattr(g2, name):
+                raise DesignError(f"gear.{name}", getattr(g2, name),
+                                  f"the circular spline checked against ({self.cs.design.name}) has "
+                                  f"gear.{name} = {getattr(g2, name)!r}, the flexspline's design "
+                                  f"({self.fs.design.name}) has {getattr(g1, name)!r}: they cannot mesh")
+        self.z_flex = g1.z_flex
+        self.z_circ = g1.z_circ
+        self.kin = self.fs.kinematics
+        self.pitch_circ = 2.0 * np.pi / self.z_circ
+        self.r_add = float(self.cs.flank.r_add)
+        self.r_ded = float(self.cs.flank.r_ded)
+
+    # ------------------------------------------------------------------ flexspline
+    @cached_property
+    def local_tooth(self) -> np.ndarray:
+        """The rigid flexspline tooth in S1, left C → right C, sag-limited chords, (K, 2)."""
+        segs = flexspline_tooth_segments(self.fs.tooth, self.kin.r_m, 9)
+        parts = [_densify_arc(s, self.sag) for s in segs]
+        return np.concatenate([p[:-1] for p in parts] + [parts[-1][-1:]])
+
+    @cached_property
+    def land_samples(self) -> int:
+        """Points per deformed root land, enough for the sag on the wall's curvature."""
+        t = self.fs.tooth
+        span = 2.0 * np.pi * self.kin.r_m / self.z_flex
+        r_small = self.kin.curve.b ** 2 / self.kin.curve.a + t.y_root   # smallest radius of curvature, roughly
+        return max(9, int(np.ceil(span / chord_for_sag(r_small, self.sag))) + 1)
+
+    def state(self, theta: float) -> AssembledState:
+        """The assembled state at wave-generator angle ``theta`` (rad)."""
+        O, n, phi = self.fs.tooth_frames(theta)
+        t = np.stack([-n[:, 1], n[:, 0]], -1)
+        loc = self.local_tooth
+        teeth = O[:, None, :] + loc[None, :, 0, None] * t[:, None, :] + loc[None, :, 1, None] * n[:, None, :]
+        lands = self._root_lands(theta, phi, teeth[:, -1], np.roll(teeth[:, 0], -1, axis=0))
+        space = np.rint((theta + phi) / self.pitch_circ).astype(int) % self.z_circ
+        wall = self.fs.neutral_offset(theta, -self.fs.tooth.y_root, n=self._wall_samples)
+        return AssembledState(float(theta), O, n, phi, space, teeth, lands, wall)
+
+    @cached_property
+    def _wall_samples(self) -> int:
+        r = self.kin.r_m - self.fs.tooth.y_root
+        return int(np.ceil(2.0 * np.pi * r / chord_for_sag(self.kin.curve.b ** 2 / self.kin.curve.a - 1.0, self.sag)))
+
+    def _root_lands(self, theta, phi, Ca, Cb) -> np.ndarray:
+        """Every deformed root land at once (the arithmetic of gears._deformed_root_land, vectorised)."""
+        kin, offset = self.kin, self.fs.tooth.y_root
+        phi_a = phi.copy()
+        phi_b = np.roll(phi, -1)
+        phi_b = np.where(phi_b < phi_a, phi_b + 2.0 * np.pi, phi_b)
+        ends = []
+        for C, guess in ((Ca, phi_a), (Cb, phi_b)):
+            p = guess.copy()
+            for _ in range(6):
+                P, T = neutral_offset(kin, theta, offset, p)
+                rho = kin.curve.radius(p, order=0)[0]
+                p = p + np.einsum("ij,ij->i", C - P, T) / rho
+            ends.append(p)
+        m = self.land_samples
+        u = np.linspace(0.0, 1.0, m)
+        ph = ends[0][:, None] + u[None, :] * (ends[1] - ends[0])[:, None]
+        P, _ = neutral_offset(kin, theta, offset, ph.ravel())
+        P = P.reshape(len(phi), m, 2)
+        ea = Ca - P[:, 0]
+        eb = Cb - P[:, -1]
+        pts = P + (1.0 - u)[None, :, None] * ea[:, None, :] + u[None, :, None] * eb[:, None, :]
+        pts[:, 0], pts[:, -1] = Ca, Cb
+        return pts
+
+    # -------------------------------------------------------------- circular spline
+    @cached_property
+    def cs_per_mm(self) -> float:
+        """Flank samples per mm for the circular spline's polygon, raised until the sag holds."""
+        dense = self.cs.flank.polyline(20000.0)
+        per_mm = 25.0
+        while True:
+            coarse = self.cs.flank.polyline(per_mm)
+            if _max_deviation(dense, coarse) <= self.sag or per_mm >= 4000:
+                return per_mm
+            per_mm *= 1.5
+
+    @cached_property
+    def cs_outline(self) -> np.ndarray:
+        """The circular spline's toothed bore, counter-clockwise, (N, 2)."""
+        return self.cs.circular_spline_outline(self.cs_per_mm).points()
+
+    @cached_property
+    def cs_window(self) -> tuple[np.ndarray, np.ndarray]:
+        """Spaces −1, 0, 1 of the circular-spline bore with the tip lands around them, in the frame
+        of space 0 (on +X), in the outline's counter-clockwise order.
+
+        Returns the points (N, 2) and, per point, the space index it belongs to (−1, 0, 1).
+        """
+        outline = self.cs.circular_spline_outline(self.cs_per_mm)
+        z = self.z_circ
+        groups = {j: [s for s in outline.segments if s.tooth == j % z] for j in (-2, -1, 0, 1)}
+        chain = [s for s in groups[-2] if s.label == "tip-land"] + groups[-1] + groups[0] + groups[1]
+        pts = np.concatenate([s.points[:-1] for s in chain] + [chain[-1].points[-1:]])
+        owner = np.concatenate([np.full(len(s.points) - 1, ((s.tooth + 1) % z if s.label == "tip-land" else s.tooth))
+                                for s in chain] + [np.array([2])])
+        owner = np.where(owner > z // 2, owner - z, owner)
+        return pts, owner
+
+    @cached_property
+    def flank_polar(self) -> tuple[np.ndarray, np.ndarray]:
+        """The circular spline's right flank as ψ(r): radii (increasing) and half-space angles (rad)."""
+        X = self.cs.flank.polyline(max(self.cs_per_mm, 2000.0))
+        r = np.hypot(X[:, 0], X[:, 1])
+        psi = np.arctan2(X[:, 0], X[:, 1])
+        keep = np.r_[True, np.diff(r) > 0]
+        return r[keep], psi[keep]
+
+    def space_half_angle(self, r: np.ndarray) -> np.ndarray:
+        """Half the angular width of a circular-spline tooth space at radius r (nan outside [r_add, r_ded])."""
+        rr, psi = self.flank_polar
+        out = np.interp(r, rr, psi)
+        return np.where((r >= rr[0]) & (r <= rr[-1]), out, np.nan)
+
+
+def _max_deviation(dense: np.ndarray, coarse: np.ndarray) -> float:
+    """Largest distance from the dense points to the coarse polyline (both ordered along one curve)."""
+    from scipy.spatial import cKDTree
+    _, k = cKDTree(coarse).query(dense)
+    best = np.full(len(dense), np.inf)
+    for a in (k - 1, k):
+        a = np.clip(a, 0, len(coarse) - 2)
+        p, q = coarse[a], coarse[a + 1]
+        d = q - p
+        u = np.clip(np.einsum("ij,ij->i", dense - p, d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(dense - (p + u[:, None] * d), axis=1))
+    return float(best.max())

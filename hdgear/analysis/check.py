@@ -1,0 +1,319 @@
+"""The mesh check: clearance, backlash, teeth in mesh and interference over one mesh period.
+
+:func:`run_check` places the flexspline against the circular spline at
+``angles`` wave-generator angles spread evenly over one mesh period 2π/Zc (the
+assembled state repeats with that period, so these cover every state the
+drive passes through, to the angular step), and at each one
+
+* measures every tooth's signed clearance on both flanks, tip and root land
+  and its circumferential backlash (:mod:`.clearance`);
+* counts the teeth in mesh (:mod:`.clearance` states the rule);
+* intersects the two outlines as polygons (:mod:`.interference2d`) and, unless
+  ``with_3d=False``, the two solids with manifold3d (:mod:`hdgear.mesh.interference3d`).
+
+A tooth interferes where an overlap piece is thicker than the tolerance
+(``design.check.interference_tol``, default 1 µm: below machining tolerance,
+above the polygon sag and the B-spline fit error). The 2D and the 3D verdicts
+are both reported; ``interference`` is true when either finds one.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import DesignError
+from ..solution import Solution
+from .assembly import DEFAULT_SAG, Assembly, mesh_period
+from .clearance import ClearanceEngine, ToothClearance
+from .interference2d import Overlap, Overlap2D
+
+__all__ = ["AngleResult", "CheckResult", "run_check", "TEETH_IN_MESH_RULE"]
+
+TEETH_IN_MESH_RULE = ("a tooth pair is in mesh where the flexspline tooth reaches radially past the circular "
+                      "spline's tip circle and the signed gap on at least one of its flanks is below "
+                      "check.mesh_gap")
+
+_PARTS = ("left flank", "right flank", "tip land", "root land")
+
+
+@dataclass(frozen=True)
+class AngleResult:
+    """What the check found at one wave-generator angle (mm, rad)."""
+
+    theta: float
+    min_clearance: float
+    worst_tooth: int
+    worst_part: str
+    engaged: int
+    engaged_first_quadrant: int
+    overlap_area: float
+    depth_2d: float
+    overlaps: list[Overlap]              # pieces deeper than the tolerance
+    volume_3d: float | None = None
+    depth_3d: float | None = None
+    pieces_3d: list = field(default_factory=list)
+
+
+@dataclass
+class CheckResult:
+    """The outcome of :func:`run_check`; :meth:`to_json` is what ``hdgear check --json`` prints."""
+
+    design: str
+    against: str | None
+    z_flex: int
+    z_circ: int
+    tolerance: float
+    mesh_gap: float
+    sag: float
+    angles: list[AngleResult]
+    at_zero: ToothClearance
+    with_3d: bool
+    width: float
+    times: dict[str, float]
+
+    # ------------------------------------------------------------------ verdicts
+    @property
+    def interference_2d(self) -> bool:
+        return any(a.depth_2d > self.tolerance for a in self.angles)
+
+    @property
+    def interference_3d(self) -> bool | None:
+        if not self.with_3d:
+            return None
+        return any((a.depth_3d or 0.0) > self.tolerance for a in self.angles)
+
+    @property
+    def interference(self) -> bool:
+        return bool(self.interference_2d or self.interference_3d)
+
+    @property
+    def verdicts_agree(self) -> bool | None:
+        return None if not self.with_3d else self.interference_2d == self.interference_3d
+
+    @property
+    def thetas(self) -> np.ndarray:
+        return np.array([a.theta for a in self.angles])
+
+    @property
+    def min_clearance(self) -> float:
+        return float(min(a.min_clearance for a in self.angles))
+
+    @property
+    def worst_angle(self) -> AngleResult:
+        return min(self.angles, key=lambda a: a.min_clearance)
+
+    @property
+    def max_penetration(self) -> float:
+        return float(max(max(a.depth_2d, a.depth_3d or 0.0) for a in self.angles))
+
+    @property
+    def interferences(self) -> list[Overlap]:
+        return [o for a in self.angles for o in a.overlaps]
+
+    @property
+    def interfering_teeth(self) -> list[int]:
+        return sorted({o.tooth for o in self.interferences})
+
+    def summary(self) -> str:
+        """A few lines: the verdict, the worst case and the teeth in mesh."""
+        z = self.z_flex
+        w = self.worst_angle
+        lines = []
+        against = f" against the circular spline of {self.against}" if self.against else ""
+        lines.append(f"design {self.design}{against}: {len(self.angles)} wave-generator angles over one mesh "
+                     f"period ({np.degrees(mesh_period(self.z_circ)):.4f}°), tolerance {self.tolerance * 1e3:g} µm")
+        if self.interference:
+            deepest = max(self.interferences, key=lambda o: o.depth, default=None)
+            lines.append(f"INTERFERENCE: {len(self.interfering_teeth)} teeth "
+                         f"({_list(self.interfering_teeth)}) at {sum(1 for a in self.angles if a.overlaps)} of "
+                         f"{len(self.angles)} angles")
+            if deepest is not None:
+                lines.append(f"  deepest: {deepest.depth * 1e3:.2f} µm at tooth {deepest.tooth} "
+                             f"(space {deepest.space}), θ = {np.degrees(deepest.theta):.4f}°, "
+                             f"overlap {deepest.area * 1e3:.4g} × 10⁻³ mm²")
+        else:
+            lines.append(f"no interference: deepest overlap {self.max_penetration * 1e3:.3f} µm "
+                         f"(contact slivers; polygon sag bound {2 * self.sag * 1e3:.2f} µm)")
+        lines.append(f"  2D polygon overlap: {'interference' if self.interference_2d else 'none'}; "
+                     + ("3D manifold3d: " + ('interference' if self.interference_3d else 'none')
+                        + (f", max volume {max(a.volume_3d for a in self.angles):.3g} mm³" if self.angles else "")
+                        if self.with_3d else "3D check skipped (--no-3d)"))
+        lines.append(f"min clearance {self.min_clearance * 1e3:.3f} µm at tooth {w.worst_tooth} ({w.worst_part}), "
+                     f"θ = {np.degrees(w.theta):.4f}°")
+        e = np.array([a.engaged for a in self.angles])
+        lines.append(f"teeth in mesh at θ = 0: {self.angles[0].engaged} of {z} "
+                     f"(first quadrant {self.angles[0].engaged_first_quadrant} of {z // 4}); "
+                     f"over the period {e.min()}–{e.max()}")
+        if not self.with_3d:
+            pass
+        elif not self.verdicts_agree:
+            lines.append("WARNING: the 2D and 3D verdicts disagree (a penetration close to the tolerance?)")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ JSON
+    def to_json(self) -> dict:
+        z0 = self.at_zero
+        w = self.worst_angle
+        e = np.array([a.engaged for a in self.angles])
+        deepest = max(self.interferences, key=lambda o: o.depth, default=None)
+        return {
+            "design": self.design,
+            "against": self.against,
+            "interference": self.interference,
+            "interference_2d": self.interference_2d,
+            "interference_3d": self.interference_3d,
+            "verdicts_agree": self.verdicts_agree,
+            "tolerance_mm": self.tolerance,
+            "mesh_gap_mm": self.mesh_gap,
+            "polygon_sag_mm": self.sag,
+            "angles_checked": len(self.angles),
+            "period_deg": float(np.degrees(mesh_period(self.z_circ))),
+            "max_penetration_mm": self.max_penetration,
+            "max_penetration_2d_mm": float(max(a.depth_2d for a in self.angles)),
+            "max_penetration_3d_mm": (float(max(a.depth_3d for a in self.angles)) if self.with_3d else None),
+            "overlap_area_mm2": float(max(a.overlap_area for a in self.angles)),
+            "overlap_volume_mm3": (float(max(a.volume_3d for a in self.angles)) if self.with_3d else None),
+            "axial_width_mm": self.width,
+            "min_clearance_mm": self.min_clearance,
+            "worst": {"theta_deg": float(np.degrees(w.theta)), "tooth": w.worst_tooth, "part": w.worst_part,
+                      "clearance_mm": w.min_clearance},
+            "worst_interference": None if deepest is None else deepest.to_json(),
+            "interfering_teeth": self.interfering_teeth,
+            "interferences": [o.to_json() for o in self.interferences[:500]],
+            "engaged_teeth": int(self.angles[0].engaged),
+            "engaged_first_quadrant": int(self.angles[0].engaged_first_quadrant),
+            "engaged_over_period": {"min": int(e.min()), "max": int(e.max()), "mean": float(e.mean())},
+            "teeth_in_mesh_rule": TEETH_IN_MESH_RULE,
+            "phi_deg": _clean(np.degrees(z0.phi)),
+            "clearance_mm": _clean(z0.minimum),
+            "clearance_left_mm": _clean(z0.left),
+            "clearance_right_mm": _clean(z0.right),
+            "tip_clearance_mm": _clean(z0.tip),
+            "root_clearance_mm": _clean(z0.root),
+            "backlash_mm": _clean(z0.backlash),
+            "engaged": [bool(x) for x in z0.engaged],
+            "per_angle": [{"theta_deg": float(np.degrees(a.theta)), "min_clearance_mm": a.min_clearance,
+                           "worst_tooth": a.worst_tooth, "worst_part": a.worst_part, "engaged": a.engaged,
+                           "engaged_first_quadrant": a.engaged_first_quadrant,
+                           "overlap_area_mm2": a.overlap_area, "depth_2d_mm": a.depth_2d,
+                           "volume_3d_mm3": a.volume_3d, "depth_3d_mm": a.depth_3d}
+                          for a in self.angles],
+            "times_s": {k: round(v, 4) for k, v in self.times.items()},
+        }
+
+
+def _clean(a) -> list:
+    """A float array as a JSON list: NaN and ±inf become null."""
+    return [float(x) if np.isfinite(x) else None for x in np.asarray(a, float)]
+
+
+def _list(teeth: list[int], limit: int = 12) -> str:
+    s = ", ".join(map(str, teeth[:limit]))
+    return s + (f", … ({len(teeth) - limit} more)" if len(teeth) > limit else "")
+
+
+def run_check(solution: Solution, angles: int | None = None, against: Solution | None = None,
+              with_3d: bool = True, progress=None, workers: int | None = None,
+              sag: float = DEFAULT_SAG) -> CheckResult:
+    """Check the mesh of ``solution`` over one mesh period.
+
+    Parameters
+    ----------
+    solution : Solution
+        The design whose flexspline (and, without ``against``, circular spline) is checked.
+    angles : int, optional
+        Wave-generator angles spread evenly over one period 2π/Zc, starting at θ = 0
+        (default ``design.check.angles``).
+    against : Solution, optional
+        Use this solution's circular spline instead (same module and tooth numbers).
+    with_3d : bool
+        Also intersect the solids with manifold3d.
+    progress : callable, optional
+        ``progress(stage, done, total)`` after each angle.
+    workers : int, optional
+        Processes for the 3D intersections (default: up to 2, one per core); 1 runs them here.
+    sag : float
+        Largest chord sagitta of the polygons, mm.
+
+    Returns
+    -------
+    CheckResult
+    """
+    design = solution.design
+    n = design.check.angles if angles is None else int(angles)
+    if n < 1:
+        raise DesignError("check.angles", n, "at least one wave-generator angle must be checked")
+    tol = float(design.check.interference_tol)
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    asm = Assembly(solution, against, sag=sag)
+    engine = ClearanceEngine(asm, design.check.mesh_gap)
+    overlap2d = Overlap2D(asm)
+    width = float(min(solution.design.resolved_values()["flexspline"]["width"],
+                      asm.cs.design.resolved_values()["circular_spline"]["width"]))
+    times["set-up"] = time.perf_counter() - t0
+    thetas = np.arange(n) * mesh_period(asm.z_circ) / n
+
+    pool = None
+    if with_3d:
+        t = time.perf_counter()
+        from ..mesh.interference3d import IntersectionPool, ManifoldCheck
+        ring = ManifoldCheck(asm.cs_outline, asm.r_ded + 2.0 * asm.cs.design.gear.module, width, tol)
+        workers = min(2, os.cpu_count() or 1) if workers is None else workers
+        pool = IntersectionPool(ring, workers if n > 1 else 1)
+        times["3D set-up"] = time.perf_counter() - t
+    results: list[AngleResult] = []
+    at_zero = None
+    t_state = t_clear = t_2d = 0.0
+    try:
+        for k, theta in enumerate(thetas):
+            t = time.perf_counter()
+            state = asm.state(float(theta))
+            t_state += time.perf_counter() - t
+            if pool is not None:
+                pool.submit(float(theta), state.outline, state.inner_wall)
+            t = time.perf_counter()
+            c = engine.evaluate(state)
+            t_clear += time.perf_counter() - t
+            if k == 0:
+                at_zero = c
+            t = time.perf_counter()
+            pieces = overlap2d.overlaps(state)
+            t_2d += time.perf_counter() - t
+            results.append(_angle_result(c, state, pieces, tol))
+            if progress is not None:
+                progress("2D angles", k + 1, n)
+        times["assembled states"] = t_state
+        times["clearance and backlash"] = t_clear
+        times["2D polygon overlap"] = t_2d
+        if pool is not None:
+            t = time.perf_counter()
+            inter = pool.results(progress)
+            times["3D manifold3d (waiting)"] = time.perf_counter() - t
+            results = [replace(r, volume_3d=i.volume, depth_3d=i.depth, pieces_3d=i.pieces)
+                       for r, i in zip(results, inter)]
+    finally:
+        if pool is not None:
+            pool.close()
+    times["total"] = time.perf_counter() - t0
+    return CheckResult(design=design.name, against=None if against is None else against.design.name,
+                       z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=float(design.check.mesh_gap),
+                       sag=sag, angles=results, at_zero=at_zero, with_3d=with_3d, width=width, times=times)
+
+
+def _angle_result(c: ToothClearance, state, pieces: list[Overlap], tol: float) -> AngleResult:
+    parts = np.stack([c.left, c.right, c.tip, c.root])
+    flat = int(np.argmin(parts))
+    part, tooth = divmod(flat, parts.shape[1])
+    glob = (state.theta + state.phi) % (2.0 * np.pi)
+    first = (glob >= 0.0) & (glob < np.pi / 2.0)
+    return AngleResult(theta=state.theta, min_clearance=float(parts.min()), worst_tooth=int(tooth),
+                       worst_part=_PARTS[part], engaged=int(c.engaged.sum()),
+                       engaged_first_quadrant=int((c.engaged & first).sum()),
+                       overlap_area=float(sum(p.area for p in pieces)),
+                       depth_2d=float(max((p.depth for p in pieces), default=0.0)),
+                       overlaps=[p for p in pieces if p.depth > tol])

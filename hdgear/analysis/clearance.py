@@ -1,0 +1,250 @@
+"""Per-tooth clearance, backlash and teeth in mesh at one wave-generator angle.
+
+Signed clearance (mm; negative is penetration) is the smallest gap between a
+flexspline feature and the circular spline, measured both ways so that corners
+on either side are exact:
+
+* circular-spline points → the rigid flexspline tooth, in the tooth's own frame
+  S1, where its boundary is five exact circular arcs (left concave, left
+  convex, tip land, right convex, right concave) and the corners A and C: the
+  distance to an arc is closed-form, so only the circular spline is sampled
+  (every vertex exactly on its curve, chords limited by the sag);
+* the flexspline's corners A and C and its root lands → the circular-spline
+  polyline (a KD-tree over the window of three tooth spaces, refined on the two
+  segments next to the nearest vertex, signed by the side).
+
+``left`` and ``right`` are the flanks facing clockwise and counter-clockwise
+(the right flank is the one on the tooth's +X1 side, eq. 1); ``tip`` is the tip
+land against the circular spline's root, ``root`` the root land after the tooth
+against the circular spline's tooth tips.
+
+Circumferential backlash is the rotation about the gear axis that closes the
+gap: for a flexspline point at radius r and angle ψ from its space's axis the
+circular spline's flank is at ±ψ_cs(r) (the flank is a function of r by
+construction), so the tooth can turn ψ_cs(r) − ψ counter-clockwise and ψ + ψ_cs(r)
+clockwise; the smallest over the tooth's points is its play each way. It is given
+as arc length on the circular spline's pitch circle (m·Zc/2), summed over both
+directions, and is undefined (NaN) for a tooth that does not reach into the
+circular spline's toothed ring (tip below the circular spline's tip circle).
+
+A tooth pair is **in mesh** where the flexspline tooth reaches radially past the
+circular spline's tip circle and the gap on at least one of its flanks is below
+``mesh_gap`` (``design.check.mesh_gap``, default 0.01 mm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .assembly import Assembly, AssembledState
+
+__all__ = ["ToothClearance", "ClearanceEngine"]
+
+
+@dataclass(frozen=True)
+class ToothClearance:
+    """Every tooth's numbers at one angle; arrays of shape (Zr,), mm unless stated.
+
+    Attributes
+    ----------
+    theta : float
+        Wave-generator angle, rad.
+    phi : ndarray
+        Each tooth's polar angle from the major axis, rad.
+    left, right, tip, root : ndarray
+        Signed clearances of the left flank, right flank, tip land and following root land.
+    play_ccw, play_cw : ndarray
+        Rotation each way about the axis before contact, rad (NaN: not in the toothed ring).
+    backlash : ndarray
+        Circumferential backlash (play_ccw + play_cw) × the circular spline's pitch radius.
+    depth : ndarray
+        Radial engagement: the tooth's outermost radius minus the circular spline's tip radius.
+    engaged : ndarray of bool
+        In mesh by the rule in the module docstring.
+    """
+
+    theta: float
+    phi: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    tip: np.ndarray
+    root: np.ndarray
+    play_ccw: np.ndarray
+    play_cw: np.ndarray
+    backlash: np.ndarray
+    depth: np.ndarray
+    engaged: np.ndarray
+
+    @property
+    def minimum(self) -> np.ndarray:
+        """Each tooth's smallest clearance over flanks, tip and root land."""
+        return np.minimum.reduce([self.left, self.right, self.tip, self.root])
+
+    @property
+    def flank(self) -> np.ndarray:
+        return np.minimum(self.left, self.right)
+
+
+class ClearanceEngine:
+    """Clearances of an :class:`Assembly`, vectorised over all teeth of a state."""
+
+    def __init__(self, assembly: Assembly, mesh_gap: float):
+        self.asm = assembly
+        self.mesh_gap = float(mesh_gap)
+        tooth = assembly.fs.tooth
+        (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
+        r_c = assembly.kin.r_m
+        A = tooth.A
+        r_tip = float(np.hypot(A[0], A[1] + r_c))
+        half = float(np.arctan2(A[0], A[1] + r_c))
+        # (centre x, centre y, radius, start angle, sweep, +1 material inside / −1 outside, side)
+        # side: 0 left flank, 1 tip, 2 right flank
+        self.arcs = np.array([
+            (-cf[0], cf[1], rf, np.pi - f_C, f_C - f_B, -1.0, 0),               # left concave
+            (-ca[0], ca[1], ra, np.pi - a_A, a_A - a_B, 1.0, 0),          # left convex
+            (0.0, -r_c, r_tip, np.pi / 2 - half, 2 * half, 1.0, 1),       # tip land
+            (ca[0], ca[1], ra, a_B, a_A - a_B, 1.0, 2),                   # right convex
+            (cf[0], cf[1], rf, f_B, f_C - f_B, -1.0, 2),          # right concave
+        ])
+        C = tooth.C
+        self.corners = np.array([[-C[0], C[1]], [-A[0], A[1]], [A[0], A[1]], [C[0], C[1]]])
+        self.corner_side = np.array([0, 0, 2, 2])
+        self.corner_is_C = np.array([True, False, False, True])
+        self.y_root = tooth.y_root
+        W, _ = assembly.cs_window
+        self.window = W
+        self.r_pitch_circ = assembly.cs.design.gear.module * assembly.z_circ / 2.0
+
+    # ------------------------------------------------------------------ window
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(self.window)
+
+    @cached_property
+    def _segments(self):
+        W = self.window
+        d = np.diff(W, axis=0)
+        L = np.linalg.norm(d, axis=1)
+        nrm = np.stack([-d[:, 1], d[:, 0]], -1) / L[:, None]      # left of travel: the bore (free)
+        return d, L, nrm
+
+    def signed_distance_to_cs(self, P: np.ndarray) -> np.ndarray:
+        """Signed distance of points (gear frame of space 0) to the circular spline's bore, (n,).
+
+        Positive in the bore (free space), negative inside the circular spline.
+        """
+        W = self.window
+        d, L, nrm = self._segments
+        _, k = self._tree.query(P)
+        best = np.full(len(P), np.inf)
+        sign = np.zeros(len(P))
+        for seg in (k - 1, k):
+            seg = np.clip(seg, 0, len(W) - 2)
+            v = P - W[seg]
+            u = np.einsum("ij,ij->i", v, d[seg]) / (L[seg] ** 2)
+            uc = np.clip(u, 0.0, 1.0)
+            foot = W[seg] + uc[:, None] * d[seg]
+            dist = np.linalg.norm(P - foot, axis=1)
+            s = np.einsum("ij,ij->i", v, nrm[seg])
+            # at a shared vertex use the two normals' bisector (the pseudo-normal)
+            at_vertex = (u <= 0.0) | (u >= 1.0)
+            if at_vertex.any():
+                other = np.clip(np.where(u <= 0.0, seg - 1, seg + 1), 0, len(W) - 2)
+                pn = nrm[seg] + nrm[other]
+                s = np.where(at_vertex, np.einsum("ij,ij->i", P - foot, pn), s)
+            better = dist < best
+            best = np.where(better, dist, best)
+            sign = np.where(better, s, sign)
+        return np.where(sign < 0.0, -best, best)
+
+    # ------------------------------------------------------------------ one state
+    def evaluate(self, state: AssembledState) -> ToothClearance:
+        asm = self.asm
+        z = asm.z_flex
+        alpha = state.space * asm.pitch_circ
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        rot = lambda v: np.stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]], -1)  # noqa: E731
+        O, n = rot(state.origin), rot(state.axis)         # tooth frames in the frame of their space
+        t = np.stack([-n[:, 1], n[:, 0]], -1)
+
+        # circular spline → rigid tooth, in S1 of every tooth: (Zr, Nw)
+        W = self.window
+        rel_x = W[None, :, 0] - O[:, None, 0]
+        rel_y = W[None, :, 1] - O[:, None, 1]
+        X = rel_x * t[:, None, 0] + rel_y * t[:, None, 1]
+        Y = rel_x * n[:, None, 0] + rel_y * n[:, None, 1]
+        side_best = np.full((3, z), np.inf)
+        best_abs = np.full(X.shape, np.inf)
+        best_val = np.full(X.shape, np.inf)
+        best_side = np.zeros(X.shape, dtype=int)
+        for cx, cy, R, a0, sweep, inside, side in self.arcs:
+            vx, vy = X - cx, Y - cy
+            dist = np.hypot(vx, vy)
+            # inside the arc's sector (every sweep here is below π): between its two end rays
+            c0, s0, c1, s1 = np.cos(a0), np.sin(a0), np.cos(a0 + sweep), np.sin(a0 + sweep)
+            inrange = (c0 * vy - s0 * vx >= 0.0) & (vx * s1 - vy * c1 >= 0.0)
+            val = np.where(inrange, inside * (dist - R), np.inf)
+            self._keep(best_abs, best_val, best_side, val, int(side))
+        for (cx, cy), side, is_C in zip(self.corners, self.corner_side, self.corner_is_C):
+            dist = np.hypot(X - cx, Y - cy)
+            val = np.where(is_C & (Y < self.y_root), -dist, dist) if is_C else dist
+            if is_C:      # beyond C, over the root land, the root-land check speaks
+                val = np.where(np.abs(X) > abs(cx), np.inf, val)
+            self._keep(best_abs, best_val, best_side, val, int(side))
+        for side in range(3):
+            side_best[side] = np.where(best_side == side, best_val, np.inf).min(axis=1)
+
+        # flexspline corners → circular spline
+        local = state.teeth
+        idx = self._corner_index
+        Pc = np.stack([rot(local[:, i]) for i in idx], 1)          # (Zr, 4, 2)
+        dc = self.signed_distance_to_cs(Pc.reshape(-1, 2)).reshape(z, 4)
+        left = np.minimum(side_best[0], dc[:, :2].min(axis=1))
+        right = np.minimum(side_best[2], dc[:, 2:].min(axis=1))
+        tip = side_best[1]
+
+        # root lands → circular spline (each in the frame of its tooth's space)
+        L = state.lands
+        m = L.shape[1]
+        Lr = np.stack([ca[:, None] * L[..., 0] + sa[:, None] * L[..., 1],
+                       -sa[:, None] * L[..., 0] + ca[:, None] * L[..., 1]], -1)
+        root = self.signed_distance_to_cs(Lr.reshape(-1, 2)).reshape(z, m).min(axis=1)
+
+        play_ccw, play_cw = self._play(rot, local)
+        r_out = np.hypot(local[..., 0], local[..., 1]).max(axis=1)
+        depth = r_out - asm.r_add
+        engaged = (depth > 0.0) & (np.minimum(left, right) < self.mesh_gap)
+        backlash = (play_ccw + play_cw) * self.r_pitch_circ
+        return ToothClearance(theta=state.theta, phi=state.phi, left=left, right=right, tip=tip, root=root,
+                              play_ccw=play_ccw, play_cw=play_cw, backlash=backlash, depth=depth,
+                              engaged=engaged)
+
+    @cached_property
+    def _corner_index(self) -> list[int]:
+        """Indices of C_left, A_left, A_right, C_right in the local tooth polygon."""
+        loc = self.asm.local_tooth
+        return [int(np.argmin(np.linalg.norm(loc - c, axis=1))) for c in self.corners]
+
+    @staticmethod
+    def _keep(best_abs, best_val, best_side, val, side):
+        a = np.abs(val)
+        better = a < best_abs
+        best_abs[better] = a[better]
+        best_val[better] = val[better]
+        best_side[better] = side
+
+    def _play(self, rot, teeth):
+        """Rotation each way about the axis to first contact, per tooth (rad; NaN out of the ring)."""
+        P = np.stack([rot(teeth[:, k]) for k in range(teeth.shape[1])], 1)
+        r = np.hypot(P[..., 0], P[..., 1])
+        psi = np.arctan2(P[..., 1], P[..., 0])
+        half = self.asm.space_half_angle(r)
+        ccw = np.where(np.isnan(half), np.inf, half - psi).min(axis=1)
+        cw = np.where(np.isnan(half), np.inf, psi + half).min(axis=1)
+        ccw[~np.isfinite(ccw)] = np.nan
+        cw[~np.isfinite(cw)] = np.nan
+        return ccw, cw

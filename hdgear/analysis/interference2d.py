@@ -1,0 +1,108 @@
+"""2D interference: exact polygon overlap of the deformed flexspline and the circular spline.
+
+At one wave-generator angle the flexspline band (deformed toothed outline
+outside, inner wall inside) and the circular-spline ring (its toothed bore
+inside) are intersected as polygons (shapely/GEOS). Every vertex of both lies
+exactly on its curve and no chord strays more than the sag from it, so two
+exactly touching flanks (conjugate contact) show at most slivers thinner than
+twice the sag; real interference shows overlap pieces as thick as the
+penetration.
+
+The **penetration depth** of an overlap piece is its thickness: the diameter of
+the largest circle inside it (for the lens two crossing flanks make, the
+deepest normal penetration of one into the other). The 3D check measures the
+same quantity on the manifold intersection by erosion, so the two verdicts
+compare like with like.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from ..errors import SolverError
+from .assembly import Assembly, AssembledState
+
+__all__ = ["Overlap", "Overlap2D"]
+
+
+@dataclass(frozen=True)
+class Overlap:
+    """One connected piece of overlap at one angle.
+
+    Attributes
+    ----------
+    theta : float
+        Wave-generator angle, rad.
+    area : float
+        mm².
+    depth : float
+        Thickness (diameter of the largest inscribed circle), mm.
+    tooth : int
+        The flexspline tooth whose axis is nearest the piece in angle.
+    space : int
+        The circular-spline tooth space nearest the piece.
+    where : tuple[float, float]
+        A point inside the piece (gear frame, mm).
+    """
+
+    theta: float
+    area: float
+    depth: float
+    tooth: int
+    space: int
+    where: tuple[float, float]
+
+    def to_json(self) -> dict:
+        return {"theta_deg": float(np.degrees(self.theta)), "area_mm2": self.area, "depth_mm": self.depth,
+                "tooth": self.tooth, "space": self.space, "at_mm": list(self.where)}
+
+
+class Overlap2D:
+    """Polygon overlap of an :class:`Assembly` at any angle."""
+
+    def __init__(self, assembly: Assembly):
+        self.asm = assembly
+        r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
+        ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+        outer = r_out * np.stack([np.cos(ang), np.sin(ang)], -1)
+        ring = shapely.Polygon(outer, [assembly.cs_outline[::-1]])
+        if not ring.is_valid:
+            raise SolverError(f"the circular spline's outline is not a simple polygon: "
+                              f"{shapely.is_valid_reason(ring)}")
+        shapely.prepare(ring)
+        self.ring = ring
+
+    def band(self, state: AssembledState) -> shapely.Polygon:
+        band = shapely.Polygon(state.outline, [state.inner_wall[::-1]])
+        if not band.is_valid:
+            raise SolverError(f"the deformed flexspline outline at θ = {np.degrees(state.theta):.6g}° is not "
+                              f"a simple polygon: {shapely.is_valid_reason(band)}")
+        return band
+
+    def overlaps(self, state: AssembledState) -> list[Overlap]:
+        """Every overlap piece at this state (empty when nothing overlaps)."""
+        band = self.band(state)
+        if not shapely.intersects(self.ring, band):
+            return []
+        inter = shapely.intersection(band, self.ring)
+        parts = [g for g in shapely.get_parts(inter) if g.geom_type == "Polygon" and g.area > 0.0]
+        if not parts:
+            return []
+        parts = np.array(parts, dtype=object)
+        # search to 2 % of each piece's thickness scale (area / perimeter ≈ a third of a lens's
+        # thickness), i.e. to better than 1 % of its depth
+        scale = shapely.area(parts) / shapely.length(parts)
+        mic = shapely.maximum_inscribed_circle(parts, tolerance=np.maximum(2e-2 * scale, 1e-10))
+        depth = 2.0 * shapely.length(mic)
+        centre = shapely.get_coordinates(shapely.get_point(mic, 0))
+        asm = self.asm
+        ang = np.arctan2(centre[:, 1], centre[:, 0])
+        tooth_ang = state.theta + state.phi
+        diff = (ang[:, None] - tooth_ang[None, :] + np.pi) % (2.0 * np.pi) - np.pi
+        tooth = np.argmin(np.abs(diff), axis=1)
+        space = np.rint(ang / asm.pitch_circ).astype(int) % asm.z_circ
+        return [Overlap(state.theta, float(shapely.area(p)), float(d), int(i), int(j), (float(c[0]), float(c[1])))
+                for p, d, i, j, c in zip(parts, depth, tooth, space, centre)]

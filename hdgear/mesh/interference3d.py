@@ -1,0 +1,209 @@
+"""3D interference with manifold3d: the flexspline's tooth band against the circular-spline ring.
+
+Both solids are made by manifold3d from the exact 2D outlines (every vertex on
+its curve): the circular-spline ring is the annulus between its toothed bore and
+a circle outside its root, the flexspline band the deformed toothed outline
+with the inner wall as its hole; each ``CrossSection`` is extruded along the
+axis. The band spans the axial width both parts share (the smaller of the two
+face widths); the ring is extruded a millimetre further at each end so that no
+cap faces coincide (coincident caps do not change the intersection, only make
+the boolean slower). The ring is built once; the band at each angle.
+
+The intersection's volume is reported, and its thickness is measured the same
+way the 2D check measures an overlap piece: the mid-height slice of the
+intersection is eroded (``CrossSection.offset`` by −r, round joins); the largest
+r that leaves something, doubled, is the penetration depth. ``status()`` is
+checked after every operation and anything but ``NoError`` raises
+:class:`~hdgear.errors.KernelError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import manifold3d as m3
+import numpy as np
+
+from ..errors import KernelError
+
+__all__ = ["Intersection3D", "ManifoldCheck"]
+
+_MARGIN = 1.0  # mm the ring extends past the band at each end
+
+
+def _checked(solid: m3.Manifold, what: str) -> m3.Manifold:
+    status = solid.status()
+    if status != m3.Error.NoError:
+        raise KernelError(f"manifold3d: {what} failed with status {status.name}; "
+                          "try a finer or coarser sampling (check.interference_tol) or report the design")
+    return solid
+
+
+@dataclass(frozen=True)
+class Intersection3D:
+    """The intersection at one angle.
+
+    Attributes
+    ----------
+    theta : float
+        Wave-generator angle, rad.
+    volume : float
+        Intersection volume, mm³.
+    depth : float
+        Thickness of the thickest piece (diameter of the largest disc the mid-height
+        slice holds), mm; 0 when there is no intersection.
+    pieces : list of (volume mm³, x mm, y mm)
+        Connected pieces deeper than the tolerance: volume and the centre of the bounding box.
+    triangles : int
+        Triangles of the intersection mesh.
+    """
+
+    theta: float
+    volume: float
+    depth: float
+    pieces: list
+    triangles: int
+
+
+class ManifoldCheck:
+    """The circular-spline ring as a manifold, intersected with flexspline bands on request.
+
+    Parameters
+    ----------
+    bore : ndarray, shape (N, 2)
+        The circular spline's toothed bore, counter-clockwise, mm.
+    r_outer : float
+        Radius of the ring's outer circle (any radius outside the root works), mm.
+    width : float
+        Common axial width of the two parts, mm.
+    tolerance : float
+        Penetration depth that counts as interference, mm.
+    """
+
+    def __init__(self, bore: np.ndarray, r_outer: float, width: float, tolerance: float):
+        self.width = float(width)
+        self.tolerance = float(tolerance)
+        ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+        outer = r_outer * np.stack([np.cos(ang), np.sin(ang)], -1)
+        section = m3.CrossSection([outer, np.ascontiguousarray(bore[::-1])], m3.FillRule.EvenOdd)
+        if section.is_empty() or section.num_contour() != 2:
+            raise KernelError(f"manifold3d: the circular-spline ring section has {section.num_contour()} "
+                              "contours, expected 2 (outer circle and bore)")
+        ring = section.extrude(self.width + 2.0 * _MARGIN).translate((0.0, 0.0, -_MARGIN))
+        self.ring = _checked(ring, "extruding the circular-spline ring")
+        self.ring_area = section.area()
+
+    def band(self, outline: np.ndarray, inner_wall: np.ndarray) -> m3.Manifold:
+        """The flexspline tooth band: ``outline`` (ccw) with ``inner_wall`` as its hole, extruded."""
+        section = m3.CrossSection([np.ascontiguousarray(outline), np.ascontiguousarray(inner_wall[::-1])],
+                                  m3.FillRule.EvenOdd)
+        if section.num_contour() != 2:
+            raise KernelError(f"manifold3d: the flexspline band section has {section.num_contour()} contours, "
+                              "expected 2 (toothed outline and inner wall)")
+        return _checked(section.extrude(self.width), "extruding the flexspline band")
+
+    def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray) -> Intersection3D:
+        band = self.band(outline, inner_wall)
+        inter = _checked(self.ring ^ band, "intersecting the band with the ring")
+        volume = float(inter.volume())
+        if inter.is_empty() or volume <= 0.0:
+            return Intersection3D(theta, 0.0, 0.0, [], 0)
+        mid = inter.slice(self.width / 2.0)
+        depth = 2.0 * _inradius(mid, self.tolerance)
+        pieces = []
+        if depth > self.tolerance:
+            for piece in inter.decompose():
+                _checked(piece, "splitting the intersection into pieces")
+                if 2.0 * _inradius(piece.slice(self.width / 2.0), self.tolerance) > self.tolerance:
+                    lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
+                    c = (lo + hi) / 2.0
+                    pieces.append((float(piece.volume()), float(c[0]), float(c[1])))
+        return Intersection3D(theta, volume, depth, pieces, inter.num_tri())
+
+
+def _inradius(section: m3.CrossSection, tolerance: float) -> float:
+    """Largest r for which eroding ``section`` by r leaves area (bisection to 0.1 % or tolerance/1000)."""
+    if section.is_empty() or section.area() <= 0.0:
+        return 0.0
+    lo, hi = 0.0, None
+    r = tolerance / 2.0
+    # bracket: grow until the erosion empties the section
+    while True:
+        if section.offset(-r, m3.JoinType.Round).area() > 0.0:
+            lo = r
+            r *= 4.0
+        else:
+            hi = r
+            break
+    while hi - lo > max(1e-3 * hi, tolerance * 1e-3):
+        mid = 0.5 * (lo + hi)
+        if section.offset(-mid, m3.JoinType.Round).area() > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+# ---------------------------------------------------------------- several angles, several processes
+_CHECK: ManifoldCheck | None = None
+
+
+def _init_worker() -> None:
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)      # the parent handles Ctrl-C and stops the pool
+
+
+def _work(job) -> Intersection3D:
+    theta, outline, wall = job
+    return _CHECK.intersect(theta, outline, wall)
+
+
+class IntersectionPool:
+    """Run :meth:`ManifoldCheck.intersect` for many angles, in forked worker processes when allowed.
+
+    manifold3d holds the GIL, so threads would not help; the ring is built once in
+    the parent and inherited by ``fork`` (on platforms without ``fork`` the work
+    runs in this process). Results come back in submission order.
+    """
+
+    def __init__(self, check: ManifoldCheck, workers: int = 1):
+        import multiprocessing as mp
+        self.check = check
+        self._futures = []
+        self._results = []
+        self._pool = None
+        if workers > 1 and "fork" in mp.get_all_start_methods():
+            from concurrent.futures import ProcessPoolExecutor
+            global _CHECK
+            _CHECK = check
+            self._pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"),
+                                             initializer=_init_worker)
+
+    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray) -> None:
+        if self._pool is None:
+            self._results.append(self.check.intersect(theta, outline, wall))
+        else:
+            self._futures.append(self._pool.submit(_work, (theta, outline, wall)))
+
+    def results(self, progress=None) -> list[Intersection3D]:
+        out = list(self._results)
+        total = len(self._futures) or len(out)
+        if progress is not None and not self._futures:
+            progress("3D intersections", total, total)
+        for k, f in enumerate(self._futures):
+            out.append(f.result())
+            if progress is not None:
+                progress("3D intersections", k + 1, total)
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
