@@ -207,17 +207,16 @@ class Assembly:
         """Spaces −1, 0, 1 of the circular-spline bore with the tip lands around them, in the frame
         of space 0 (on +X), in the outline's counter-clockwise order.
 
-        Returns the points (N, 2) and, per point, the space index it belongs to (−1, 0, 1).
+        Returns the points (N, 2) and, per point, whether it lies on a root land (the bottom of a
+        tooth space, where the flexspline's tip land has its radial clearance).
         """
         outline = self.cs.circular_spline_outline(self.cs_per_mm)
         z = self.z_circ
         groups = {j: [s for s in outline.segments if s.tooth == j % z] for j in (-2, -1, 0, 1)}
         chain = [s for s in groups[-2] if s.label == "tip-land"] + groups[-1] + groups[0] + groups[1]
         pts = np.concatenate([s.points[:-1] for s in chain] + [chain[-1].points[-1:]])
-        owner = np.concatenate([np.full(len(s.points) - 1, ((s.tooth + 1) % z if s.label == "tip-land" else s.tooth))
-                                for s in chain] + [np.array([2])])
-        owner = np.where(owner > z // 2, owner - z, owner)
-        return pts, owner
+        root = np.concatenate([np.full(len(s.points) - 1, s.label == "root-land") for s in chain] + [[False]])
+        return pts, root
 
     @cached_property
     def flank_polar(self) -> tuple[np.ndarray, np.ndarray]:

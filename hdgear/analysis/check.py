@@ -53,6 +53,7 @@ class AngleResult:
     overlap_area: float
     depth_2d: float
     overlaps: list[Overlap]              # pieces deeper than the tolerance
+    part_minima: tuple[float, float, float, float] = (np.inf,) * 4   # left, right, tip, root over all teeth
     volume_3d: float | None = None
     depth_3d: float | None = None
     pieces_3d: list = field(default_factory=list)
@@ -200,7 +201,8 @@ class CheckResult:
                            "worst_tooth": a.worst_tooth, "worst_part": a.worst_part, "engaged": a.engaged,
                            "engaged_first_quadrant": a.engaged_first_quadrant,
                            "overlap_area_mm2": a.overlap_area, "depth_2d_mm": a.depth_2d,
-                           "volume_3d_mm3": a.volume_3d, "depth_3d_mm": a.depth_3d}
+                           "volume_3d_mm3": a.volume_3d, "depth_3d_mm": a.depth_3d,
+                           "min_by_part_mm": dict(zip(("left", "right", "tip", "root"), _clean(a.part_minima)))}
                           for a in self.angles],
             "times_s": {k: round(v, 4) for k, v in self.times.items()},
         }
@@ -316,4 +318,5 @@ def _angle_result(c: ToothClearance, state, pieces: list[Overlap], tol: float) -
                        engaged_first_quadrant=int((c.engaged & first).sum()),
                        overlap_area=float(sum(p.area for p in pieces)),
                        depth_2d=float(max((p.depth for p in pieces), default=0.0)),
-                       overlaps=[p for p in pieces if p.depth > tol])
+                       overlaps=[p for p in pieces if p.depth > tol],
+                       part_minima=tuple(float(v) for v in parts.min(axis=1)))

@@ -115,8 +115,9 @@ class ClearanceEngine:
         self.corner_side = np.array([0, 0, 2, 2])
         self.corner_is_C = np.array([True, False, False, True])
         self.y_root = tooth.y_root
-        W, _ = assembly.cs_window
+        W, on_root = assembly.cs_window
         self.window = W
+        self.on_root = on_root
         self.r_pitch_circ = assembly.cs.design.gear.module * assembly.z_circ / 2.0
 
     # ------------------------------------------------------------------ window
@@ -182,19 +183,23 @@ class ClearanceEngine:
         best_val = np.full(X.shape, np.inf)
         best_side = np.zeros(X.shape, dtype=int)
         for cx, cy, R, a0, sweep, inside, side in self.arcs:
+            side = int(side)
             vx, vy = X - cx, Y - cy
             dist = np.hypot(vx, vy)
             # inside the arc's sector (every sweep here is below π): between its two end rays
             c0, s0, c1, s1 = np.cos(a0), np.sin(a0), np.cos(a0 + sweep), np.sin(a0 + sweep)
             inrange = (c0 * vy - s0 * vx >= 0.0) & (vx * s1 - vy * c1 >= 0.0)
             val = np.where(inrange, inside * (dist - R), np.inf)
-            self._keep(best_abs, best_val, best_side, val, int(side))
-        for (cx, cy), side, is_C in zip(self.corners, self.corner_side, self.corner_is_C):
+            if side == 1:     # the tip land's clearance is to the root of the space; elsewhere its ends
+                # (the corners A) meet the flanks, and count there
+                side = np.where(self.on_root[None, :], 1, np.where(X < 0.0, 0, 2))
+            self._keep(best_abs, best_val, best_side, val, side)
+        for (cx, cy), side, is_C in zip(self.corners, self.corner_side.tolist(), self.corner_is_C.tolist()):
             dist = np.hypot(X - cx, Y - cy)
             val = np.where(is_C & (Y < self.y_root), -dist, dist) if is_C else dist
             if is_C:      # beyond C, over the root land, the root-land check speaks
                 val = np.where(np.abs(X) > abs(cx), np.inf, val)
-            self._keep(best_abs, best_val, best_side, val, int(side))
+            self._keep(best_abs, best_val, best_side, val, side)
         for side in range(3):
             side_best[side] = np.where(best_side == side, best_val, np.inf).min(axis=1)
 
@@ -235,7 +240,7 @@ class ClearanceEngine:
         better = a < best_abs
         best_abs[better] = a[better]
         best_val[better] = val[better]
-        best_side[better] = side
+        best_side[better] = side[better] if np.ndim(side) else side
 
     def _play(self, rot, teeth):
         """Rotation each way about the axis to first contact, per tooth (rad; NaN out of the ring)."""

@@ -1,0 +1,1 @@
+"""Figures and the report of a design's mesh (matplotlib, Agg renderer)."""

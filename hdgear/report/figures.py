@@ -1,0 +1,341 @@
+"""Figures of the mesh, after the paper's Figs. 4-10, and two it lacks (backlash, clearance vs θ).
+
+Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (the Agg
+renderer; pyplot and the global backend are left alone) and written as PNG and
+SVG, each through a temporary file renamed into place.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..analysis.assembly import Assembly
+from ..analysis.check import CheckResult
+from ..analysis.clearance import ClearanceEngine
+from ..analysis.trajectory import motion_trajectory
+from ..errors import HdgearError, OutputError
+from ..solution import Solution, solve
+
+__all__ = ["write_figures", "FIGURES"]
+
+#: file stem → what it shows
+FIGURES = {
+    "fig04_conjugate_domain": "conjugate domain: φ against s, curves 1-4 (paper Fig. 4)",
+    "fig05_conjugate_profiles": "conjugate profiles 1-4 and the circular spline's flank in S2 (paper Fig. 5)",
+    "fig06_smaller_arc_radii": "conjugate profiles with smaller ρa or ρf (paper Fig. 6)",
+    "fig07_motion_trajectory": "one tooth's motion over a mesh cycle, with close-up (paper Fig. 7)",
+    "fig08_assembly_whole": "assembled state at θ = 0, whole gear (paper Fig. 8)",
+    "fig09_assembly_first_quadrant": "assembled state, first quadrant, positions 1-3 marked (paper Fig. 9)",
+    "fig10_assembly_closeups": "close-ups at positions 1, 2, 3 (paper Fig. 10)",
+    "backlash_per_tooth": "flank clearances and circumferential backlash of every tooth at θ = 0",
+    "min_clearance_vs_theta": "smallest clearance of each part against θ over one mesh period",
+}
+
+_CURVE_COLORS = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:red"}
+
+
+def write_figures(solution: Solution, result: CheckResult, out_dir: Path) -> list[Path]:
+    """Draw every figure of :data:`FIGURES` into ``out_dir``; returns the files written (PNG and SVG)."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot create {out_dir}: {err}") from err
+    asm = Assembly(solution)
+    state = asm.state(0.0)
+    clearance = ClearanceEngine(asm, solution.design.check.mesh_gap).evaluate(state)
+    drawers = {
+        "fig04_conjugate_domain": lambda: _conjugate_domain(solution),
+        "fig05_conjugate_profiles": lambda: _conjugate_profiles(solution),
+        "fig06_smaller_arc_radii": lambda: _smaller_radii(solution),
+        "fig07_motion_trajectory": lambda: _trajectory(solution),
+        "fig08_assembly_whole": lambda: _assembly_whole(asm, state, clearance),
+        "fig09_assembly_first_quadrant": lambda: _assembly_quadrant(asm, state, clearance),
+        "fig10_assembly_closeups": lambda: _assembly_closeups(asm, state, clearance),
+        "backlash_per_tooth": lambda: _backlash(state, clearance),
+        "min_clearance_vs_theta": lambda: _clearance_vs_theta(result),
+    }
+    written = []
+    for stem, draw in drawers.items():
+        fig = draw()
+        for ext in ("png", "svg"):
+            written.append(_save(fig, out_dir / f"{stem}.{ext}"))
+    return written
+
+
+def positions(state, clearance) -> list[int]:
+    """The three teeth of Figs. 9-10: nearest the major axis, in the second conjugate zone near
+    φ = 30°, and the last tooth in mesh of the first quadrant."""
+    phi = np.degrees(state.phi)
+    quadrant = (phi >= 0.0) & (phi < 90.0)
+    first = int(np.argmin(np.where(quadrant, np.abs(phi - 1.0), np.inf)))
+    second = int(np.argmin(np.where(quadrant, np.abs(phi - 30.0), np.inf)))
+    engaged = np.nonzero(quadrant & clearance.engaged)[0]
+    third = int(engaged[np.argmax(phi[engaged])]) if engaged.size else int(np.argmin(np.abs(phi - 55.0)))
+    return [first, second, third]
+
+
+# ------------------------------------------------------------------ conjugate domain and profiles
+def _conjugate_domain(sol: Solution) -> Figure:
+    fig = Figure(figsize=(7.0, 5.0))
+    ax = fig.subplots()
+    for b in sol.domain.branches:
+        ax.plot(b.s, np.degrees(b.phi), color=_CURVE_COLORS[b.curve], lw=1.6, label=f"curve {b.curve} ({b.arc})")
+    for f in sol.domain.folds:
+        ax.plot([f.s], [np.degrees(f.phi)], "k.", ms=6)
+    for name, (lo, hi) in sol.domain.regions.items():
+        for v in (lo, hi):
+            ax.axhline(np.degrees(v), color="0.6", lw=0.6, ls="--")
+        ax.text(0.005, np.degrees(hi), f" region {name}: [{np.degrees(lo):.3f}°, {np.degrees(hi):.3f}°]",
+                fontsize=8, va="bottom")
+    ax.axvline(sol.tooth.l1, color="0.3", lw=0.6, ls=":")
+    ax.text(sol.tooth.l1, ax.get_ylim()[0], " B (s = l1)", fontsize=8, va="bottom")
+    ax.set_xlabel("arc length s from the tip A, mm")
+    ax.set_ylabel("conjugate angle φ, deg")
+    ax.set_title(f"Conjugate domain of the double-arc flexspline tooth ({sol.design.name})")
+    ax.legend(fontsize=8, loc="center right")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _draw_profiles(ax, sol: Solution, curves=(1, 2, 3, 4), flank=True, tooth=True):
+    for b in sol.domain.branches:
+        if b.curve in curves:
+            ax.plot(b.point[:, 0], b.point[:, 1], color=_CURVE_COLORS[b.curve], lw=1.4, label=f"profile {b.curve}")
+            k = len(b.point) // 2
+            ax.annotate(str(b.curve), b.point[k], fontsize=9, color=_CURVE_COLORS[b.curve],
+                        xytext=(4, 4), textcoords="offset points")
+    if flank:
+        F = sol.flank.polyline(2000.0)
+        ax.plot(F[:, 0], F[:, 1], "k-", lw=0.8, label="circular spline flank")
+        ax.plot(-F[:, 0], F[:, 1], "k-", lw=0.8)
+    if tooth:
+        T = sol.flexspline_tooth_s2(0.0)
+        ax.plot(T[:, 0], T[:, 1], color="0.55", lw=0.6, ls=":", label="flexspline tooth at φ = 0")
+    ax.set_aspect("equal")
+    ax.set_xlabel("X2, mm")
+    ax.set_ylabel("Y2, mm")
+
+
+def _conjugate_profiles(sol: Solution) -> Figure:
+    fig = Figure(figsize=(6.5, 6.0))
+    ax = fig.subplots()
+    _draw_profiles(ax, sol)
+    ax.axhline(sol.flank.r_add, color="0.7", lw=0.6, ls=":")
+    ax.axhline(sol.flank.r_ded, color="0.7", lw=0.6, ls=":")
+    ax.set_title("Conjugate profiles (curve 4 lies inside the tip circle and is dropped)", fontsize=10)
+    ax.legend(fontsize=8, loc="lower left")
+    return fig
+
+
+def profile_gap_23(sol: Solution) -> float:
+    """Largest distance from profile 2 to profile 3 over the radii both reach, mm (the paper's Fig. 6 gap)."""
+    from scipy.spatial import cKDTree
+    b2, b3 = sol.domain.branch(2), sol.domain.branch(3)
+    r2, r3 = b2.radius, b3.radius
+    lo, hi = max(r2.min(), r3.min()), min(r2.max(), r3.max())
+    sel = (r2 >= lo) & (r2 <= hi)
+    if not sel.any():
+        return float("nan")
+    d, _ = cKDTree(b3.point).query(b2.point[sel])
+    return float(d.max())
+
+
+def smaller_radii_variants(sol: Solution, step: float = 0.05):
+    """(label, solution or None, error) for the design and for ρa and ρf smaller by ``step`` mm."""
+    t = sol.design.tooth
+    out = [(f"ρa = {t.rho_a:g}, ρf = {t.rho_f:g} mm (design)", sol, None)]
+    for key, label in (("rho_a", "ρa"), ("rho_f", "ρf")):
+        value = round(getattr(t, key) - step, 6)
+        try:
+            other = solve(sol.design.with_changes(tooth={key: value}))
+            out.append((f"{label} = {value:g} mm", other, None))
+        except HdgearError as err:
+            out.append((f"{label} = {value:g} mm", None, str(err)))
+    return out
+
+
+def _smaller_radii(sol: Solution) -> Figure:
+    variants = smaller_radii_variants(sol)
+    fig = Figure(figsize=(12.0, 5.0))
+    axes = fig.subplots(1, len(variants), sharey=True)
+    for ax, (label, other, err) in zip(axes, variants):
+        if other is None:
+            ax.text(0.5, 0.5, f"{label}\nnot solvable:\n{err}", ha="center", va="center", fontsize=8,
+                    transform=ax.transAxes, wrap=True)
+            continue
+        _draw_profiles(ax, other, curves=(1, 2, 3), tooth=False)
+        ax.set_title(f"{label}\ngap between profiles 2 and 3: {profile_gap_23(other) * 1e3:.1f} µm", fontsize=9)
+    axes[0].legend(fontsize=7, loc="lower left")
+    fig.suptitle("Effect of smaller arc radii on the conjugate profiles (paper Fig. 6)", fontsize=10)
+    return fig
+
+
+# ------------------------------------------------------------------ motion trajectory
+def _trajectory(sol: Solution) -> Figure:
+    tr = motion_trajectory(sol, positions=61)
+    fig = Figure(figsize=(13.0, 6.0))
+    ax, zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.5, 1.0]})
+    B = sol.kinematics.to_s2(sol.tooth.B, 0.0)
+    for a in (ax, zoom):
+        for k, P in enumerate(tr.outlines):
+            a.plot(P[:, 0], P[:, 1], color="tab:blue", lw=0.35, alpha=0.55, label="flexspline tooth" if k == 0 else None)
+        a.plot(tr.tip_right[:, 0], tr.tip_right[:, 1], color="tab:red", lw=1.0, label="tip corner paths")
+        a.plot(tr.tip_left[:, 0], tr.tip_left[:, 1], color="tab:red", lw=1.0)
+        F = tr.flank_right
+        a.plot(F[:, 0], F[:, 1], "k-", lw=1.2, label="circular spline flank")
+        a.plot(-F[:, 0], F[:, 1], "k-", lw=1.2)
+        a.set_aspect("equal")
+        a.set_xlabel("X2, mm")
+    ax.set_ylabel("Y2, mm")
+    ax.set_xlim(-1.6, 1.6)
+    ax.set_ylim(sol.flank.r_add - 0.9, sol.flank.r_ded + 0.15)
+    ax.set_title(f"(a) one tooth over a mesh cycle, φ from −90° to 90° ({len(tr.phi)} positions)", fontsize=10)
+    h = 0.12
+    zoom.set_xlim(B[0] - h, B[0] + h)
+    zoom.set_ylim(B[1] - h, B[1] + h)
+    zoom.set_title("(b) close-up where the convex and concave arcs meet (B at φ = 0)", fontsize=10)
+    ax.indicate_inset_zoom(zoom, edgecolor="0.3")
+    ax.legend(fontsize=8, loc="lower left")
+    return fig
+
+
+# ------------------------------------------------------------------ assembled state
+def _draw_assembly(ax, asm: Assembly, state, clearance, step: int = 1, lw: float = 0.6):
+    cs = asm.cs_outline
+    fs = state.outline
+    ax.plot(*np.vstack([cs[::step], cs[:1]]).T, color="k", lw=lw, label="circular spline")
+    ax.plot(*np.vstack([fs[::step], fs[:1]]).T, color="tab:blue", lw=lw, label="flexspline")
+    wall = state.inner_wall
+    ax.plot(*np.vstack([wall, wall[:1]]).T, color="tab:blue", lw=lw * 0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, mm")
+    ax.set_ylabel("y, mm")
+
+
+def _assembly_whole(asm, state, clearance) -> Figure:
+    fig = Figure(figsize=(7.5, 7.5))
+    ax = fig.subplots()
+    _draw_assembly(ax, asm, state, clearance, step=3, lw=0.4)
+    tips = state.origin + state.axis * (asm.fs.tooth.y_tip + 0.05)
+    e = clearance.engaged
+    ax.plot(tips[e, 0], tips[e, 1], ".", color="tab:red", ms=2.5, label=f"in mesh ({e.sum()} of {e.size})")
+    ang = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(state.theta + 0 * ang, 0 * ang)  # keeps the axes' autoscale honest about the origin
+    ax.plot([0, 36 * np.cos(state.theta)], [0, 36 * np.sin(state.theta)], color="0.6", lw=0.6, ls="--",
+            label="wave generator major axis")
+    ax.set_title("Assembled state at θ = 0, whole gear", fontsize=10)
+    ax.legend(fontsize=8, loc="center")
+    return fig
+
+
+def _assembly_quadrant(asm, state, clearance) -> Figure:
+    fig = Figure(figsize=(7.5, 7.5))
+    ax = fig.subplots()
+    _draw_assembly(ax, asm, state, clearance, step=1, lw=0.5)
+    r = asm.r_ded + 0.3
+    ax.set_xlim(-0.3, r)
+    ax.set_ylim(-0.3, r)
+    first = ((state.theta + state.phi) % (2 * np.pi)) < np.pi / 2
+    e = clearance.engaged & first
+    tips = state.origin + state.axis * (asm.fs.tooth.y_tip + 0.25)
+    ax.plot(tips[e, 0], tips[e, 1], ".", color="tab:red", ms=3, label=f"in mesh: {e.sum()} of {first.sum()}")
+    for k, i in enumerate(positions(state, clearance), 1):
+        p = state.origin[i] + state.axis[i] * (asm.fs.tooth.y_tip + 1.2)
+        ax.annotate(f"{k}", p, fontsize=12, color="tab:red", ha="center", va="center",
+                    bbox=dict(boxstyle="circle", fc="white", ec="tab:red"))
+    ax.set_title("Assembled state at θ = 0, first quadrant; positions 1-3 of Fig. 10", fontsize=10)
+    ax.legend(fontsize=8, loc="lower left")
+    return fig
+
+
+def _assembly_closeups(asm, state, clearance) -> Figure:
+    fig = Figure(figsize=(14.0, 5.2))
+    axes = fig.subplots(1, 3)
+    names = ("main mesh zone (region I)", "second conjugate zone (region II)", "edge of the engagement")
+    for k, (ax, i, name) in enumerate(zip(axes, positions(state, clearance), names), 1):
+        # each close-up in the tooth's own frame: its axis up, the tooth's origin at (0, 0)
+        n = state.axis[i]
+        t = np.array([-n[1], n[0]])
+        local = lambda P: np.stack([(P - state.origin[i]) @ t, (P - state.origin[i]) @ n], -1)  # noqa: E731
+        for P, color, label in ((asm.cs_outline, "k", "circular spline"), (state.outline, "tab:blue", "flexspline")):
+            Q = local(np.vstack([P, P[:1]]))
+            near = np.abs(Q[:, 0]) < 1.6
+            Q = np.where(near[:, None], Q, np.nan)
+            ax.plot(Q[:, 0], Q[:, 1], color=color, lw=1.0, label=label)
+        ax.set_aspect("equal")
+        ax.set_xlim(-0.9, 0.9)
+        ax.set_ylim(asm.fs.tooth.y_root - 0.35, asm.fs.tooth.y_tip + 0.55)
+        ax.set_xlabel("along the neutral curve, mm")
+        ax.set_ylabel("along the tooth axis, mm")
+        bl = clearance.backlash[i]
+        bl_txt = "n/a" if not np.isfinite(bl) else f"{bl * 1e3:.1f} µm"
+        ax.set_title(f"({'abc'[k - 1]}) position {k}: tooth {i}, φ = {np.degrees(state.phi[i]):.1f}°, {name}\n"
+                     f"gap left {clearance.left[i] * 1e3:.2f} µm, right {clearance.right[i] * 1e3:.2f} µm, "
+                     f"backlash {bl_txt}", fontsize=8)
+    axes[0].legend(fontsize=7, loc="lower left")
+    fig.suptitle("Close-ups of the assembled state at θ = 0, each in its tooth's frame (paper Fig. 10)", fontsize=10)
+    return fig
+
+
+# ------------------------------------------------------------------ the two the paper lacks
+def _backlash(state, clearance) -> Figure:
+    fig = Figure(figsize=(10.0, 5.5))
+    ax, ax2 = fig.subplots(2, 1, sharex=True)
+    ang = np.degrees((state.theta + state.phi + np.pi) % (2 * np.pi) - np.pi)
+    order = np.argsort(ang)
+    a = ang[order]
+    ax.plot(a, clearance.backlash[order] * 1e3, "k.-", ms=3, lw=0.8, label="circumferential backlash")
+    ax.set_ylabel("backlash, µm")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax2.plot(a, clearance.left[order] * 1e3, ".-", ms=2, lw=0.6, label="left flank gap")
+    ax2.plot(a, clearance.right[order] * 1e3, ".-", ms=2, lw=0.6, label="right flank gap")
+    ax2.set_yscale("symlog", linthresh=0.1)
+    ax2.set_ylabel("normal gap, µm")
+    ax2.set_xlabel("tooth position (angle from the x axis at θ = 0), deg")
+    e = clearance.engaged[order]
+    for axis in (ax, ax2):
+        axis.fill_between(a, 0, 1, where=e, color="tab:green", alpha=0.12, transform=axis.get_xaxis_transform(),
+                          label="in mesh")
+    ax2.legend(fontsize=8, ncol=3)
+    ax2.grid(alpha=0.3)
+    ax.set_title("Clearance and backlash of every tooth around the ring, θ = 0 (no value: out of the toothed ring)",
+                 fontsize=10)
+    return fig
+
+
+def _clearance_vs_theta(result: CheckResult) -> Figure:
+    fig = Figure(figsize=(9.0, 5.0))
+    ax = fig.subplots()
+    th = np.degrees(result.thetas)
+    parts = np.array([a.part_minima for a in result.angles]) * 1e3
+    for k, name in enumerate(("left flank", "right flank", "tip land", "root land")):
+        ax.plot(th, parts[:, k], ".-", lw=0.8, label=f"{name}")
+    ax.plot(th, [a.min_clearance * 1e3 for a in result.angles], "k-", lw=1.5, label="smallest")
+    ax.axhline(-result.tolerance * 1e3, color="tab:red", ls="--", lw=0.8, label="interference tolerance")
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_xlabel("wave-generator angle θ over one mesh period, deg")
+    ax.set_ylabel("smallest signed clearance over all teeth, µm")
+    ax.set_title(f"Minimum clearance against θ ({len(th)} angles; negative is penetration)", fontsize=10)
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    part = path.with_name(f".{path.name}.part")
+    try:
+        fig.savefig(part, format=path.suffix[1:], dpi=150, bbox_inches="tight")
+        os.replace(part, path)
+    except OSError as err:
+        raise OutputError(f"cannot write {path}: {err}") from err
+    finally:
+        if part.exists():
+            part.unlink()
+    return path

@@ -1,0 +1,184 @@
+"""``report.json``, ``report.md`` and ``clearance_per_tooth.csv``: the design's mesh, every number
+beside the paper's where the paper gives one."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..analysis.check import TEETH_IN_MESH_RULE, CheckResult
+from ..errors import OutputError
+from ..solution import Solution
+from .figures import FIGURES, profile_gap_23, smaller_radii_variants
+
+__all__ = ["write_report", "PAPER"]
+
+#: What Wei et al. (2025) report for their design (Table 1), the built-in default.
+PAPER = {
+    "region_I_deg": (-1.04536, 4.90633),
+    "region_II_deg": (6.98131, 53.7667),
+    "engaged_teeth": 112,
+    "engaged_first_quadrant": 28,
+    "teeth_first_quadrant": 40,
+    "interference": False,
+}
+
+
+def _is_paper_design(solution: Solution) -> bool:
+    from ..design import default_design
+    return solution.design.derived == default_design().derived
+
+
+def report_data(solution: Solution, result: CheckResult, files: dict[str, Path] | None = None,
+                figures: list[Path] | None = None) -> dict:
+    """Everything ``report.json`` holds."""
+    d = solution.design
+    regions = {k: [float(np.degrees(lo)), float(np.degrees(hi))] for k, (lo, hi) in solution.domain.regions.items()}
+    data = {
+        "hdgear": __version__,
+        "design": d.name,
+        "design_values": d.resolved_values(),
+        "ratio": d.ratio,
+        "conjugate": {
+            "regions_deg": regions,
+            "folds": [{"arc": f.arc, "s_mm": f.s, "phi_deg": float(np.degrees(f.phi))} for f in solution.domain.folds],
+            "circular_spline_flank": [p.kind + (str(p.curve) if p.kind == "envelope" else "")
+                                      for p in solution.flank.pieces],
+            "r_add_mm": solution.flank.r_add, "r_ded_mm": solution.flank.r_ded,
+            "profile_gap_2_3_mm": profile_gap_23(solution),
+        },
+        "smaller_arc_radii": [{"variant": label, "profile_gap_2_3_mm": None if s is None else profile_gap_23(s),
+                               "error": err} for label, s, err in smaller_radii_variants(solution)],
+        "check": result.to_json(),
+        "paper": dict(PAPER) if _is_paper_design(solution) else None,
+        "files": {k: str(Path(v).name) for k, v in (files or {}).items()},
+        "figures": [Path(p).name for p in (figures or [])],
+    }
+    return data
+
+
+def write_report(solution: Solution, result: CheckResult, out_dir: Path,
+                 files: dict[str, Path] | None = None, figures: list[Path] | None = None) -> list[Path]:
+    """Write ``report.json``, ``report.md`` and ``clearance_per_tooth.csv`` into ``out_dir``."""
+    out_dir = Path(out_dir)
+    data = report_data(solution, result, files, figures)
+    written = [
+        _write(out_dir / "report.json", json.dumps(data, indent=1, allow_nan=False) + "\n"),
+        _write(out_dir / "clearance_per_tooth.csv", _csv(result)),
+    ]
+    written.append(_write(out_dir / "report.md", _markdown(solution, result, data, figures or [])))
+    return written
+
+
+def _csv(result: CheckResult) -> str:
+    c = result.at_zero
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["tooth", "phi_deg", "clearance_left_mm", "clearance_right_mm", "tip_clearance_mm",
+                "root_clearance_mm", "backlash_mm", "radial_engagement_mm", "in_mesh"])
+    for i in range(len(c.phi)):
+        w.writerow([i, f"{np.degrees(c.phi[i]):.6f}"] +
+                   [("" if not np.isfinite(v) else f"{v:.9f}") for v in
+                    (c.left[i], c.right[i], c.tip[i], c.root[i], c.backlash[i], c.depth[i])] + [int(c.engaged[i])])
+    return buf.getvalue()
+
+
+def _um(x) -> str:
+    if x is None or not np.isfinite(x):
+        return "n/a"
+    return f"{x * 1e3:.3f} µm" if abs(x) >= 1e-6 else f"{x * 1e3:.1e} µm (contact)"
+
+
+def _markdown(solution: Solution, result: CheckResult, data: dict, figures: list[Path]) -> str:
+    d = solution.design
+    c = data["check"]
+    paper = data["paper"]
+    p = (lambda key, fmt="{}": fmt.format(paper[key]) if paper else "—")  # noqa: E731
+    L = [f"# Mesh report: {d.name}", ""]
+    L.append(f"hdgear {__version__}. Module {d.gear.module} mm, {d.gear.z_flex}/{d.gear.z_circ} teeth, "
+             f"ratio {d.ratio:g}, w0* = {d.wave.w0_coef}, ρa = {d.tooth.rho_a} mm, ρf = {d.tooth.rho_f} mm."
+             + (f" Checked against the circular spline of **{c['against']}**." if c["against"] else ""))
+    if paper:
+        L.append("This is the paper's design (Wei et al. 2025, Table 1); the paper's numbers stand beside ours.")
+    L += ["", "## Verdict", ""]
+    verdict = "**INTERFERENCE**" if c["interference"] else "**no interference**"
+    L.append(f"{verdict} at {c['angles_checked']} wave-generator angles spread over one mesh period "
+             f"({c['period_deg']:.4f}°), tolerance {c['tolerance_mm'] * 1e3:g} µm.")
+    L += ["", "| quantity | hdgear | paper |", "|---|---|---|"]
+    L.append(f"| interference (2D polygon overlap) | {c['interference_2d']} | {p('interference', 'none') if paper else '—'} |")
+    L.append(f"| interference (3D manifold3d) | {c['interference_3d']} | — |")
+    L.append(f"| 2D and 3D verdicts agree | {c['verdicts_agree']} | — |")
+    L.append(f"| deepest overlap, 2D / 3D | {_um(c['max_penetration_2d_mm'])} / {_um(c['max_penetration_3d_mm'])} | — |")
+    L.append(f"| largest overlap area, 2D | {c['overlap_area_mm2']:.3g} mm² | — |")
+    vol = c["overlap_volume_mm3"]
+    L.append(f"| largest intersection volume, 3D | {'n/a' if vol is None else f'{vol:.3g} mm³'} | — |")
+    L.append(f"| smallest clearance | {_um(c['min_clearance_mm'])} (tooth {c['worst']['tooth']}, "
+             f"{c['worst']['part']}, θ = {c['worst']['theta_deg']:.4f}°) | — |")
+    z = d.gear.z_flex
+    L.append(f"| teeth in mesh at θ = 0 | {c['engaged_teeth']} of {z} ({100 * c['engaged_teeth'] / z:.0f} %) | "
+             f"{p('engaged_teeth')} of 160 (70 %) |" if paper else
+             f"| teeth in mesh at θ = 0 | {c['engaged_teeth']} of {z} | — |")
+    L.append(f"| … in the first quadrant | {c['engaged_first_quadrant']} of {z // 4} | "
+             f"{p('engaged_first_quadrant')} of {p('teeth_first_quadrant')} |")
+    e = c["engaged_over_period"]
+    L.append(f"| teeth in mesh over the period | {e['min']}–{e['max']} (mean {e['mean']:.1f}) | — |")
+    if c["interference"]:
+        wi = c["worst_interference"]
+        L += ["", f"Interfering teeth: {', '.join(map(str, c['interfering_teeth']))}."]
+        if wi:
+            L.append(f"Deepest: {wi['depth_mm'] * 1e3:.2f} µm at tooth {wi['tooth']} (circular-spline space "
+                     f"{wi['space']}), θ = {wi['theta_deg']:.4f}°, overlap {wi['area_mm2']:.4g} mm².")
+    else:
+        L += ["", f"The overlap that remains is contact: conjugate flanks touch exactly, and polygons whose "
+                  f"chords stray at most {c['polygon_sag_mm'] * 1e3:.2f} µm from the curves overlap by at most "
+                  f"twice that ({2 * c['polygon_sag_mm'] * 1e3:.2f} µm)."]
+    L += ["", f"Teeth in mesh: {TEETH_IN_MESH_RULE} (= {c['mesh_gap_mm'] * 1e3:g} µm)."]
+    if paper:
+        L += ["", "The count differs from the paper's because the paper does not state how it counts or which "
+                  "addendum its circular spline has. Here the flank gap is not what limits the count (every tooth "
+                  "that reaches past the circular spline's tip circle is within a few µm of a flank); the radial "
+                  "overlap is, and it ends where the flexspline's tip circle, carried by the wave generator, "
+                  f"drops below the circular spline's tip circle (r = {solution.flank.r_add:.4f} mm, set by the "
+                  f"addendum clearance c1 = {d.addendum_clearance * 1e3:.1f} µm)."]
+    L += ["", "## Conjugate domain", "", "| region | hdgear | paper |", "|---|---|---|"]
+    for k, (lo, hi) in data["conjugate"]["regions_deg"].items():
+        pp = paper and paper.get(f"region_{k}_deg")
+        L.append(f"| {k} | [{lo:.5f}°, {hi:.5f}°] | " + (f"[{pp[0]}°, {pp[1]}°] |" if pp else "— |"))
+    L.append("")
+    L.append("The outer ends agree to about 0.02°; the inner ends sit beside the cusp at B, where the two roots of "
+             "each arc merge (hdgear solves that fold exactly, the paper's values depend on its sampling).")
+    L.append("")
+    L.append("Circular spline flank, tip circle to root: " + ", ".join(data["conjugate"]["circular_spline_flank"]) + ".")
+    L += ["", "Smaller arc radii (the paper's Fig. 6: the gap between profiles 2 and 3 grows):", "",
+          "| variant | gap between profiles 2 and 3 |", "|---|---|"]
+    for v in data["smaller_arc_radii"]:
+        L.append(f"| {v['variant']} | " + (_um(v['profile_gap_2_3_mm']) if v["error"] is None else f"not solvable: {v['error']}") + " |")
+    L += ["", "## Figures", ""]
+    names = {Path(f).name for f in figures}
+    for stem, what in FIGURES.items():
+        if f"{stem}.png" in names:
+            L += [f"### {what}", "", f"![{what}]({stem}.png)", ""]
+    L += ["## Per-tooth numbers", "",
+          "`clearance_per_tooth.csv` holds every tooth's flank, tip and root clearances, backlash and radial "
+          "engagement at θ = 0; `report.json` holds the same and the result at every checked angle.", ""]
+    return "\n".join(L) + "\n"
+
+
+def _write(path: Path, text: str) -> Path:
+    part = path.with_name(f".{path.name}.part")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part.write_text(text, encoding="utf-8")
+        os.replace(part, path)
+    except OSError as err:
+        raise OutputError(f"cannot write {path}: {err}") from err
+    finally:
+        if part.exists():
+            part.unlink()
+    return path
