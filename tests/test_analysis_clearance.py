@@ -1,0 +1,106 @@
+"""Clearance, backlash and teeth in mesh, against independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+from hdgear.analysis.assembly import Assembly
+from hdgear.analysis.clearance import ClearanceEngine
+
+
+def _ring(asm):
+    ang = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    return shapely.Polygon(40 * np.stack([np.cos(ang), np.sin(ang)], -1), [asm.cs_outline[::-1]])
+
+
+@pytest.fixture(scope="module")
+def setup(solution):
+    asm = Assembly(solution)
+    eng = ClearanceEngine(asm, solution.design.check.mesh_gap)
+    st = asm.state(0.0)
+    return asm, eng, st, eng.evaluate(st)
+
+
+def test_conjugate_flank_touches_in_region_one(setup, solution):
+    asm, eng, st, c = setup
+    lo, hi = solution.domain.regions["I"]
+    inside = (st.phi > lo + 1e-3) & (st.phi < hi - 1e-3)
+    assert inside.sum() >= 2
+    # in region I the flexspline touches the envelope (curves 1 and 3 are the flank): gap at round-off
+    assert np.abs(c.right[inside]).max() < 1e-6
+    assert (c.left[inside & (st.phi > 0.01)] > 1e-4).all()       # the other flank is free
+
+
+def test_mirror_symmetry_of_the_two_flanks(setup):
+    _, _, st, c = setup
+    i = np.arange(1, 80)
+    j = (160 - i) % 160                          # tooth at −φ
+    assert np.allclose(st.phi[i], -st.phi[j], atol=1e-12)
+    assert np.allclose(c.left[i], c.right[j], atol=2e-6)
+    assert np.allclose(c.play_ccw[i], c.play_cw[j], atol=1e-9, equal_nan=True)
+
+
+def test_flank_clearance_matches_an_independent_polygon_distance(setup):
+    """Every circular-spline vertex (off the root lands) goes to the nearer half of the tooth (split on
+    its axis); the smallest distance per half, by shapely, is that flank's clearance."""
+    asm, eng, st, c = setup
+    segs = asm.cs.circular_spline_outline(asm.cs_per_mm).segments
+    walls = np.concatenate([s.points for s in segs if s.label != "root-land"])
+    for i in (3, 10, 20, 30, 60):
+        n = st.axis[i]
+        x1 = (st.teeth[i] - st.origin[i]) @ np.array([-n[1], n[0]])
+        q = walls[np.linalg.norm(walls - st.origin[i], axis=1) < 2.5]
+        pts = shapely.points(q)
+        k = int(np.argmax(x1 > 0))                    # split the chord across the axis on the axis
+        P = st.teeth[i]
+        cross = P[k - 1] + (P[k] - P[k - 1]) * (-x1[k - 1] / (x1[k] - x1[k - 1]))
+        dl = shapely.distance(pts, shapely.LineString(np.vstack([P[:k], cross])))
+        dr = shapely.distance(pts, shapely.LineString(np.vstack([cross, P[k:]])))
+        # the chords of the flexspline polygon make shapely's distance up to the sag larger
+        assert c.left[i] == pytest.approx(dl[dl <= dr].min(), abs=2.5 * asm.sag), i
+        assert c.right[i] == pytest.approx(dr[dr <= dl].min(), abs=2.5 * asm.sag), i
+
+
+def test_backlash_is_the_rotation_that_closes_the_gap(setup):
+    """Rotate one tooth about the axis by its computed play: it just touches the circular spline."""
+    asm, eng, st, c = setup
+    ring = _ring(asm)
+    shapely.prepare(ring)
+    for i in (6, 15, 24):
+        tooth = st.teeth[i]
+        for play, sgn in ((c.play_ccw[i], 1), (c.play_cw[i], -1)):
+            assert play > 0
+            margin = max(0.03 * play, 4 * asm.sag / asm.r_add)     # beyond the polygons' chord error
+            for delta, expect in ((-margin, False), (margin, True)):
+                a = sgn * (play + delta)
+                R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+                assert shapely.intersects(ring, shapely.LineString(tooth @ R.T)) == expect, (i, sgn, delta)
+
+
+def test_teeth_in_mesh_follow_the_stated_rule(setup):
+    asm, eng, st, c = setup
+    rule = (c.depth > 0) & (np.minimum(c.left, c.right) < asm.fs.design.check.mesh_gap)
+    assert np.array_equal(rule, c.engaged)
+    r_tip = np.hypot(*st.teeth.reshape(-1, 2).T).reshape(st.teeth.shape[:2]).max(axis=1)
+    assert np.allclose(c.depth, r_tip - asm.r_add)
+
+
+def test_teeth_in_mesh_beside_the_paper(setup):
+    """Paper: about 112 of 160 (70 %), 28 of the 40 in the first quadrant. hdgear counts 106 and 27 at
+    θ = 0 with the default addendum clearance c1 = 0.1·m (the paper does not give its c1; with c1 = 0.01 mm
+    the same rule gives 110 and 28)."""
+    _, _, st, c = setup
+    first = ((st.theta + st.phi) % (2 * np.pi)) < np.pi / 2
+    total, quadrant = int(c.engaged.sum()), int((c.engaged & first).sum())
+    assert first.sum() == 40
+    assert abs(total - 112) <= 8 and abs(quadrant - 28) <= 2
+    assert total == 106 and quadrant == 27        # what this rule gives today; a change must be deliberate
+
+
+def test_root_and_tip_clearances_are_the_radial_clearances_at_the_major_axis(setup, solution):
+    _, _, st, c = setup
+    d = solution.design
+    assert c.tip[0] == pytest.approx(d.dedendum_clearance, abs=2e-3)
+    assert c.root[0] == pytest.approx(d.addendum_clearance, abs=5e-3)

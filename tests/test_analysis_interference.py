@@ -1,0 +1,95 @@
+"""Interference, 2D and 3D: none for the paper's design, caught (teeth and angle named) for broken
+ones, the two verdicts equal on a sweep of designs, and the 3D volume equal to the 2D area × width."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hdgear.analysis.check import run_check
+from hdgear.design import default_design
+from hdgear.solution import solve
+
+
+@pytest.fixture(scope="session")
+def default_check(solution):
+    return run_check(solution)          # the design's 32 angles, 2D and 3D
+
+
+def test_default_design_has_no_interference_in_2d_or_3d(default_check):
+    r = default_check
+    assert r.interference is False and r.interference_2d is False and r.interference_3d is False
+    assert len(r.angles) == 32
+    # what overlap is left is contact between conjugate flanks: thinner than twice the polygons' sag
+    assert 0 < r.max_penetration <= 2 * r.sag
+    assert abs(r.min_clearance) < 1e-5                 # conjugate flanks touch
+    assert all(a.volume_3d is not None and a.volume_3d < 1e-3 for a in r.angles)
+
+
+def test_3d_volume_is_the_2d_area_times_the_width(default_check):
+    for a in default_check.angles:
+        assert a.volume_3d == pytest.approx(a.overlap_area * default_check.width, rel=0.02, abs=1e-7)
+        assert a.depth_3d == pytest.approx(a.depth_2d, abs=2e-6)
+
+
+@pytest.fixture(scope="module")
+def w0_against_default(solution):
+    fs = solve(default_design().with_changes(name="w0-110", wave={"w0_coef": 1.10}))
+    return run_check(fs, angles=4, against=solution)
+
+
+def test_bigger_deformation_against_the_default_ring_is_caught(w0_against_default):
+    r = w0_against_default
+    assert r.interference and r.interference_2d and r.interference_3d
+    assert r.against == "wei2025"
+    deepest = max(r.interferences, key=lambda o: o.depth)
+    assert deepest.depth > 10 * r.tolerance
+    # the teeth pressed deepest into the ring are those near the major axes (0 and 80)
+    teeth = r.interfering_teeth
+    assert 0 in teeth and 80 in teeth and len(teeth) < 60
+    assert all(o.theta in set(r.thetas) for o in r.interferences)
+    j = r.to_json()
+    assert j["worst_interference"]["tooth"] == deepest.tooth
+    assert j["worst_interference"]["theta_deg"] == pytest.approx(np.degrees(deepest.theta))
+    assert j["min_clearance_mm"] < -10 * r.tolerance
+    assert "INTERFERENCE" in r.summary() and "tooth" in r.summary()
+
+
+def test_negative_addendum_clearance_is_caught():
+    sol = solve(default_design().with_changes(name="tight", circular_spline={"addendum_clearance": -0.02}))
+    r = run_check(sol, angles=3)
+    assert r.interference_2d and r.interference_3d
+    deepest = max(r.interferences, key=lambda o: o.depth)
+    # the circular spline's tips sit 20 µm inside the flexspline's root at the major axis
+    assert deepest.depth == pytest.approx(0.02, abs=0.005)
+    assert {0, 80} & set(r.interfering_teeth)
+    # the clearance engine sees the same: the root lands near the major axis penetrate
+    assert r.at_zero.root[0] < -0.015
+
+
+SWEEP = [
+    ("paper", {}, None, False),
+    ("second", "second", None, False),
+    # a smaller deformation is not safe either: the tooth leaving mesh near φ = 58° catches the
+    # circular spline's tooth tip (6.5 µm at w0* = 1.00, 1.7 µm at 1.02: close to the tolerance)
+    ("w0 1.00 against paper", {"wave": {"w0_coef": 1.00}}, "paper", True),
+    ("w0 1.02 against paper", {"wave": {"w0_coef": 1.02}}, "paper", True),
+    ("w0 1.06 against paper", {"wave": {"w0_coef": 1.06}}, "paper", True),
+    ("small arcs", {"tooth": {"rho_a": 0.55, "rho_f": 0.59}}, None, False),
+    ("c1 -0.01", {"circular_spline": {"addendum_clearance": -0.01}}, None, True),
+    ("c2 -0.01", {"circular_spline": {"dedendum_clearance": -0.01}}, None, True),
+]
+
+
+@pytest.mark.parametrize("name,changes,against,broken", SWEEP, ids=[s[0] for s in SWEEP])
+def test_2d_and_3d_verdicts_agree_on_a_sweep(name, changes, against, broken, solution, second_solution):
+    if changes == "second":
+        sol = second_solution
+    else:
+        sol = solve(default_design().with_changes(**changes)) if changes else solution
+    other = solution if against == "paper" else None
+    r = run_check(sol, angles=3, against=other)
+    assert r.verdicts_agree, (name, r.to_json()["max_penetration_2d_mm"], r.to_json()["max_penetration_3d_mm"])
+    assert r.interference == broken, name
+    for a in r.angles:
+        assert a.volume_3d == pytest.approx(a.overlap_area * r.width, rel=0.02, abs=1e-6)
