@@ -9,7 +9,7 @@ Files written (all mm):
 
 ==========================  ================================================================
 ``flexspline.step`` …       one named, coloured solid per file (AP214, via XCAF)
-``assembly.step``           the three parts in place: coaxial, tooth mid-planes aligned,
+``assembly.step``           the three parts in place, named and coloured (XCAF): coaxial, mid-planes aligned,
                             flexspline shown as manufactured (undeformed)
 ``*.stl``                   binary STL, chord ``export.stl_linear``, angle ``export.stl_angular_deg``
 ``*.dxf``                   R2010 DXF of the 2D outlines (see :func:`write_dxf`)
@@ -97,14 +97,18 @@ def _colour(ctool, label, rgb) -> None:
     ctool.SetColor(label, Quantity_Color(*rgb, Quantity_TOC_RGB), XCAFDoc_ColorType.XCAFDoc_ColorSurf)
 
 
-def _write_doc(doc, path: Path) -> None:
-    writer = STEPCAFControl_Writer()
-    writer.SetColorMode(True)
-    writer.SetNameMode(True)
+def _step_settings() -> None:
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     # no p-curves: a third of the size and 40 % faster to write; readers (OCC included) rebuild them
     Interface_Static.SetIVal_s("write.surfacecurve.mode", 0)
+
+
+def _write_doc(doc, path: Path) -> None:
+    writer = STEPCAFControl_Writer()
+    writer.SetColorMode(True)
+    writer.SetNameMode(True)
+    _step_settings()
     if not writer.Transfer(doc, STEPControl_AsIs):
         raise KernelError(f"OCC could not translate {path.name} to STEP")
     status = writer.Write(str(path))
@@ -113,7 +117,11 @@ def _write_doc(doc, path: Path) -> None:
 
 
 def write_step(part: Part, path: Path) -> Path:
-    """One part as a named, coloured solid."""
+    """One part as one named, coloured solid (AP214, mm).
+
+    Through an XCAF document: the plain STEP writer is a fifth faster but can only
+    name the product "<name> <counter>".
+    """
     def write(tmp: Path) -> None:
         doc, tool, ctool = _document()
         label = tool.AddShape(part.shape, False)
@@ -404,6 +412,7 @@ def cad_report(solution, parts: dict[str, Part], triangles: dict[str, int], file
             "volume_mm3": p.volume, "exact_volume_mm3": p.exact_volume,
             "volume_rel_error": p.volume / p.exact_volume - 1.0,
             "faces": p.report.get("faces"), "triangles": triangles.get(name),
+            "times_s": {k[:-2]: round(v, 4) for k, v in p.report.items() if k.endswith("_s")},
             "profile": rep,
         }
     for key, path in files.items():

@@ -10,7 +10,7 @@ All parts stand on the gear axis (Z) with their lowest face at z = 0, mm:
 * wave generator: the elliptical plug z ∈ [0, width] with its bore, major axis on X.
 
 End faces next to teeth are split per tooth into sector faces (radial lines from
-the middle of each tooth or land out to a split circle) plus one annulus: one
+a corner of each tooth to a split circle) plus one annulus: one
 plane face carrying every tooth is what makes meshing slow (CAD-NOTES §4).
 Every volume is checked against the exact one (:mod:`hdgear.cad.exact`).
 """
@@ -75,36 +75,44 @@ def _bolt_loops(count_: int, circle_d: float, hole_d: float, z: float, phase: fl
     return out
 
 
+#: Teeth per sector of an end face (measured: see docs/cad.md); the last sector may hold fewer.
+TEETH_PER_SECTOR = 1
+
+
 class _ToothedLayer:
-    """End faces of a toothed band at one height: one sector per tooth and the split circle.
+    """End faces of a toothed band at one height: sectors of a few teeth each, and the split circle.
 
     ``verts``/``edges`` are the toothed loop at this height (counter-clockwise,
-    ``per`` pieces per sector, sector j starting at vertex j·per). Radial lines run
+    ``per`` pieces per tooth, tooth j starting at vertex j·per). Radial lines run
     from each sector's first vertex to the split circle of radius ``r_split``.
     """
 
-    def __init__(self, verts, edges, per: int, z: float, r_split: float, toothed_inside: bool):
-        n = len(edges) // per
-        self.z = z
-        pts = []
+    def __init__(self, verts, edges, per: int, z: float, r_split: float, toothed_inside: bool,
+                 teeth_per_sector: int | None = None):
         from OCP.BRep import BRep_Tool
-        for j in range(n):
-            p = BRep_Tool.Pnt_s(verts[j * per])
-            pts.append((p.X(), p.Y()))
-        ang = [math.atan2(y, x) for x, y in pts]
+        k = TEETH_PER_SECTOR if teeth_per_sector is None else teeth_per_sector
+        n_teeth = len(edges) // per
+        starts = [j * per for j in range(0, n_teeth, k)]
+        n = len(starts)
+        self.z = z
+        ang = []
+        for i in starts:
+            p = BRep_Tool.Pnt_s(verts[i])
+            ang.append(math.atan2(p.Y(), p.X()))
         self.split_verts = [vertex((r_split * math.cos(a), r_split * math.sin(a)), z) for a in ang]
-        self.radials = [line_edge(verts[j * per], self.split_verts[j], "a sector line") for j in range(n)]
+        self.radials = [line_edge(verts[i], self.split_verts[j], "a sector line") for j, i in enumerate(starts)]
         self.arcs = [circle_edge((0.0, 0.0), r_split, self.split_verts[j], self.split_verts[(j + 1) % n],
                                  True, z, "the split circle") for j in range(n)]
         self.sectors = []
+        ends = starts[1:] + [len(edges)]
         for j in range(n):
-            k = (j + 1) % n
-            teeth = [(edges[j * per + i], True) for i in range(per)]
+            nxt = (j + 1) % n
+            teeth = [(edges[i], True) for i in range(starts[j], ends[j])]
             if toothed_inside:      # split circle outside the teeth: teeth backwards, arc forwards
-                loop = ([(self.arcs[j], True), (self.radials[k], False)] + reverse_loop(teeth)
+                loop = ([(self.arcs[j], True), (self.radials[nxt], False)] + reverse_loop(teeth)
                         + [(self.radials[j], True)])
             else:                   # split circle inside: teeth forwards, arc backwards
-                loop = teeth + [(self.radials[k], True), (self.arcs[j], False), (self.radials[j], False)]
+                loop = teeth + [(self.radials[nxt], True), (self.arcs[j], False), (self.radials[j], False)]
             self.sectors.append(planar_face(z, loop))
 
     def split_loop(self, ccw: bool = True) -> Loop:
@@ -184,7 +192,7 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     w = v["width"]
     r_i = d.derived.r_inner_flex
     r_o = r_i + v["wall"]                      # the cup wall's outer radius, also the split circle
-    per = 7                                     # half root land, 5 tooth pieces, half root land
+    per = 6                                     # 5 tooth pieces from the left root corner, root land
     cup = d.flexspline.type == "cup"
     L, t, h = v["cup_length"], v["diaphragm_thickness"], v["hub_length"]
 

@@ -8,11 +8,10 @@ one vertex), so round-off between rotated copies never opens a gap.
 * circular spline: every flank piece is fitted once (:mod:`hdgear.cad.fit`) in
   tooth space 0 and rotated onto every other space (the fit and its measured
   deviation are the same for all); the left flank is the mirror image of the
-  right one; the root land is an exact arc and the tip land is two exact arcs
-  split at the middle of the tooth, where the per-tooth end faces meet; a
-  radial piece is an exact line.
+  right one; root and tip lands are exact arcs, a radial piece an exact line.
+  Tooth space j's pieces start where its left flank leaves the tip circle.
 * flexspline (undeformed): every piece is an exact arc (the double-arc flanks,
-  tip and root lands), the root land split at its middle.
+  tip and root lands); tooth i's pieces start at its left root corner C.
 * wave generator: the deformed neutral ellipse offset inward by d/2 plus the
   bearing section, as four fitted B-spline quarters (a Geom_OffsetCurve would be
   exact in OCC, but DXF and most CAM have no offset curve; the fit is measured).
@@ -177,13 +176,10 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
     root = _arc((0, 0), flank.r_ded, left[-1].end, right[-1].end, True, "root-land")
     down = [p.reversed() for p in reversed(right)]
     psi_add = float(np.arctan2(right[0].start[1], right[0].start[0]))
-    mid = _polar(flank.r_add, pitch / 2.0)
-    tip_a = _arc((0, 0), flank.r_add, down[-1].end, mid, True, "tip-land")
-    tip_b_end = _rot(pitch) @ left[0].start
-    tip_b = _arc((0, 0), flank.r_add, mid, tip_b_end, True, "tip-land")
-    # a space spans the half tip land before it … the half after it; pieces of space j start at
-    # the middle of the tooth at angle (j - 1/2)·pitch
-    unit = [tip_b.transformed(_rot(-pitch))] + left + [root] + down + [tip_a]
+    tip = _arc((0, 0), flank.r_add, down[-1].end, _rot(pitch) @ left[0].start, True, "tip-land")
+    # space j: its left flank (starting on the tip circle at angle j·pitch − psi_add) … the tip land
+    # after it; the per-tooth end faces are cut along radial lines from these existing vertices
+    unit = left + [root] + down + [tip]
     pieces = []
     for j in range(z):
         R = _rot(j * pitch)
@@ -205,24 +201,13 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
 
 # ---------------------------------------------------------------------- flexspline
 def flexspline_profile(solution) -> Profile:
-    """The undeformed flexspline's toothed outer boundary: exact arcs only, root lands split at the middle."""
+    """The undeformed flexspline's toothed outer boundary: exact arcs only, six per tooth."""
     outline = solution.flexspline_outline()
     pieces: list[Piece] = []
     for s in outline.segments:
         if s.kind != "arc":
             raise ValueError(f"undeformed flexspline segment {s.label} is not an arc")
-        ccw = s.sweep > 0
-        if s.label == "root-land":
-            a0 = np.arctan2(s.start[1], s.start[0])
-            am = a0 + 0.5 * s.sweep
-            m = _polar(s.radius, am)
-            pieces.append(_arc(s.center, s.radius, s.start, m, ccw, "root-land", s.tooth))
-            pieces.append(_arc(s.center, s.radius, m, s.end, ccw, "root-land", s.tooth))
-        else:
-            pieces.append(_arc(s.center, s.radius, s.start, s.end, ccw, s.label, s.tooth))
-    # start at the middle of the root land before tooth 0 so that a tooth's pieces are contiguous
-    k = next(i for i in range(len(pieces) - 1, -1, -1) if pieces[i].label == "root-land")
-    pieces = pieces[k:] + pieces[:k]
+        pieces.append(_arc(s.center, s.radius, s.start, s.end, s.sweep > 0, s.label, s.tooth))
     for p, q in zip(pieces, pieces[1:] + pieces[:1]):
         object.__setattr__(q, "start", p.end)
     return Profile(pieces, name="flexspline", teeth=solution.design.gear.z_flex,

@@ -119,10 +119,14 @@ class ShellBuilder:
         return solid
 
 
-def volume(shape: TopoDS_Shape, eps: float = 1e-6) -> float:
-    """Volume by adaptive Gauss integration to relative error ``eps`` (CAD-NOTES §7), mm³."""
+def volume(shape: TopoDS_Shape, eps: float | None = 1e-7) -> float:
+    """Volume, mm³: adaptive Gauss integration to relative error ``eps`` per face (CAD-NOTES §7),
+    or OCC's fixed-order Gauss rule with ``eps=None`` (three to four times faster)."""
     props = GProp_GProps()
-    BRepGProp.VolumeProperties_s(shape, props, eps, True)
+    if eps is None:
+        BRepGProp.VolumeProperties_s(shape, props, True)
+    else:
+        BRepGProp.VolumeProperties_s(shape, props, eps, True)
     return float(props.Mass())
 
 
@@ -137,16 +141,24 @@ def count(shape: TopoDS_Shape, kind) -> int:
 
 def check_solid(shape: TopoDS_Shape, name: str, expected_volume: float | None = None,
                 rel_tol: float = 1e-4) -> float:
-    """OCC's validity check once, one solid, positive volume (and near ``expected_volume``); returns the volume."""
+    """OCC's validity check once, one solid, positive volume (and near ``expected_volume``); returns the volume.
+
+    The volume is first taken with OCC's fixed Gauss rule; only if that misses
+    ``expected_volume`` by more than ``rel_tol`` is it recomputed adaptively (CAD-NOTES §7
+    warns the fixed rule can be wrong on many-pole B-spline faces) before it is refused.
+    """
     if shape.IsNull():
         raise KernelError(f"{name}: OCC returned an empty shape")
     n = count(shape, TopAbs_SOLID)
     if n != 1:
         raise KernelError(f"{name}: {n} solids where one was built")
-    if not BRepCheck_Analyzer(shape).IsValid():
+    if not BRepCheck_Analyzer(shape, True, True).IsValid():       # geometry checks, in parallel
         raise KernelError(f"{name}: OCC's validity check failed; try a coarser export.spline_tol or report "
                           "the design (hdgear init) as a bug")
-    v = volume(shape)
+    # the fast rule first; where it disagrees with the exact volume, the adaptive one decides
+    v = volume(shape, None)
+    if expected_volume is None or abs(v - expected_volume) > rel_tol * expected_volume:
+        v = volume(shape)
     if not v > 0.0:
         raise KernelError(f"{name}: volume {v:.6g} mm³ is not positive (faces oriented inside out)")
     if expected_volume is not None and abs(v - expected_volume) > rel_tol * expected_volume:
