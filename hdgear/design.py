@@ -327,8 +327,6 @@ class Design:
             raise DesignError("tooth.rho_f", t.rho_f,
                               f"the root land has negative width ({pitch - 2 * dv.x_root:.4g} mm): the "
                               "concave arcs of neighbouring teeth cross; use a smaller rho_f or hf_coef")
-        if not s_half < pitch / 2.0:
-            raise DesignError("tooth.k", t.k, "tooth thickness leaves no space")
         if dv.r_m - self.flexspline.d / 2.0 <= 0.0:
             raise DesignError("gear.module", m, "the flexspline's inner radius is not positive")
         if 3.0 * dv.r_m - 2.0 * dv.a <= 0.0 or dv.b <= 0.0:
@@ -337,6 +335,14 @@ class Design:
         if dv.w0 >= 0.25 * dv.r_m:
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"w0 = {dv.w0:.4g} mm is over a quarter of the neutral radius {dv.r_m:.4g} mm")
+        # out of mesh at the minor axis: the flexspline's tips must clear the circular spline's
+        r_tip_minor = dv.b + self.flexspline.d / 2.0 + dv.hf + dv.ha
+        if r_tip_minor >= dv.r_add_circ:
+            raise DesignError("wave.w0_coef", self.wave.w0_coef,
+                              f"too little deformation: at the minor axis the flexspline's tips "
+                              f"(radius {r_tip_minor:.4f} mm) do not clear the circular spline's tips "
+                              f"(radius {dv.r_add_circ:.4f} mm), so the teeth never leave mesh; raise "
+                              f"w0_coef, or lower ha_coef/hf_coef or circular_spline.addendum_clearance")
         if dv.r_add_circ >= dv.r_ded_circ:
             raise DesignError("circular_spline.addendum_clearance", self.circular_spline.addendum_clearance,
                               "the circular spline's tip circle lies outside its root circle")

@@ -13,6 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from .design import Design
+from .errors import DesignError
 from .geometry.circular_spline import CircularSplineFlank, build_flank
 from .geometry.envelope import ConjugateDomain, Envelope
 from .geometry.gears import (circular_spline_outline, flexspline_outline, neutral_offset,
@@ -79,5 +80,10 @@ def solve(design: Design, n_s: int = 400, n_phi: int = 721) -> Solution:
     kin = Kinematics(design)
     env = Envelope(tooth, kin)
     domain = env.domain(n_s=n_s, n_phi=n_phi, r_clip=dv.r_add_circ)
+    if not domain.branches:
+        raise DesignError("wave.w0_coef", design.wave.w0_coef,
+                          "with this deformation the envelope condition (eq. 12) has no root anywhere on "
+                          "the flexspline's flank: the tooth is never conjugate to any circular spline; "
+                          "change w0_coef or the tooth's arcs (rho_a, rho_f, delta_deg)")
     flank = build_flank(env, domain, dv.r_add_circ, dv.r_ded_circ, np.pi / design.gear.z_circ)
     return Solution(design, tooth, kin, env, domain, flank)

@@ -24,6 +24,9 @@ class Tolerances:
     rotation_inverse: float = 1e-13
     #: Intersections of two profile branches (corner of the circular spline's flank), mm.
     branch_intersection: float = 1e-10
+    #: Where the flank's structure next to B is finer than this (mm) and no exact junction
+    #: exists, the two curves are bridged by a straight piece at their closest approach.
+    flank_bridge: float = 1e-4
     #: Largest allowed deviation of a fitted B-spline from the exact profile, mm (0.5 um).
     spline_fit: float = 5e-4
     #: STL linear deflection (chord height), mm, and angular deflection, rad.

@@ -165,3 +165,19 @@ def test_random_designs_contain_and_touch_the_swept_tooth_sweep(seed):
         pytest.skip("refused by validation")
     worst, tight = _containment_and_tightness(sol, 4001)
     assert worst < UM and tight < UM
+
+
+@pytest.mark.parametrize("change", [{"rho_f": 1.2}, {"k": 1.8}])
+def test_nanometre_structure_next_to_b_is_resolved(change):
+    """Designs whose curves 1-4 meet within a micrometre of B (found by review): the flank
+    routes through the fold's other branch or bridges < 0.1 µm, and still contains the tooth."""
+    from hdgear.design import default_design
+    from hdgear.solution import solve
+    from hdgear.tolerances import TOLERANCES
+    sol = solve(default_design().with_changes(tooth=change))
+    for p in sol.flank.pieces:
+        if p.kind == "bridge":
+            assert np.linalg.norm(np.subtract(*p.ends)) <= TOLERANCES.flank_bridge
+    assert sol.circular_spline_outline().max_gap() < 1e-9
+    worst, tight = _containment_and_tightness(sol)
+    assert worst < UM and tight < UM

@@ -126,6 +126,7 @@ REFUSED = [
     ('shape = "ellipse"', 'shape = "elipse"', "wave.shape", "did you mean 'ellipse'"),
     ("w0_coef = 1.03", "w0_coef = 30.0", "wave.w0_coef", "w0"),
     ("w0_coef = 1.03", "w0_coef = -1.0", "wave.w0_coef", "positive"),
+    ("w0_coef = 1.03", "w0_coef = 0.7", "wave.w0_coef", "never leave mesh"),
     ("k = 1.5", "k = 1.5\nx1 = 0.35", "tooth.", "give all of x1, y1, x2, y2"),
     ("k = 1.5", "k = 1.5\nx1 = 0.30\ny1 = 0.06\nx2 = 0.26\ny2 = 0.06", "tooth.x1", "do not meet at B"),
     ("[wave]", "[circular_spline]\naddendum_clearance = 0.8\n[wave]", "circular_spline.addendum_clearance", "tip circle"),

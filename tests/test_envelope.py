@@ -129,8 +129,10 @@ def test_arcs_meet_at_b_in_position_and_direction(solution, second_solution):
 def test_second_design_solves_cleanly(second_solution):
     d = second_solution.domain
     assert {b.curve for b in d.branches} == {1, 2, 3, 4}
-    lo, hi = d.regions["I"]
-    assert -5 < np.degrees(lo) < 0 < np.degrees(hi)
-    assert 40 < np.degrees(d.regions["II"][1]) < 70
+    # pinned against an independent re-implementation from ALGORITHM.md (quad for φ1,
+    # complex-step μ', Brent on a 1801-point scan) made by a reviewer
+    assert np.degrees(d.regions["I"][0]) == pytest.approx(-1.556529, abs=2e-6)
+    assert np.degrees(d.regions["II"][1]) == pytest.approx(55.629799, abs=2e-6)
+    assert not d.folds                       # this design's curves run through B
     for b in d.branches:
         assert b.s.size >= 100

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from hdgear.design import default_design, load_design
-from hdgear.errors import HdgearError
+from hdgear.errors import DesignError, HdgearError
 
 BASE = default_design().to_toml()
 KEYS = [l.split("=")[0].strip() for l in BASE.splitlines() if "=" in l and not l.startswith("#")]
@@ -70,19 +70,34 @@ def random_valid_design(rng: random.Random):
     )
 
 
+def wide_design(rng: random.Random):
+    """Wider bounds than ``random_valid_design``: many are refused, the rest must solve."""
+    m = rng.uniform(0.1, 2.0)
+    z = rng.randrange(40, 401, 2)
+    dz = rng.choice([2, 2, 4, 6])
+    return default_design().with_changes(
+        name=f"wide{rng.randrange(10**6)}",
+        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
+        tooth={"ha_coef": rng.uniform(0.4, 1.0), "hf_coef": rng.uniform(0.6, 1.3),
+               "rho_a": m * rng.uniform(0.9, 3.0), "rho_f": m * rng.uniform(0.9, 3.5),
+               "delta_deg": rng.uniform(0.5, 15.0), "k": rng.uniform(0.7, 3.0)},
+        flexspline={"d": m * rng.uniform(0.3, 3.0)},
+        wave={"w0_coef": rng.uniform(0.7, 1.6) * dz / 2})
+
+
 def _library_case(text: str, tmp: Path):
     p = tmp / "case.toml"
     p.write_text(text, encoding="utf-8", errors="surrogateescape")
     try:
         d = load_design(p)
-    except HdgearError as err:
-        assert str(err) and getattr(err, "exit_code", 0) in (2, 3)
+    except DesignError as err:
+        assert err.parameter and err.reason
         return "refused"
     from hdgear.solution import solve
     try:
         sol = solve(d)
-    except HdgearError as err:
-        assert str(err)
+    except DesignError as err:       # refused with a reason; a SolverError on a valid design is a bug
+        assert err.parameter and err.reason
         return "refused"
     out = sol.circular_spline_outline(per_mm=200)
     assert out.max_gap() < 1e-9 and out.area() > 0
@@ -103,6 +118,34 @@ def test_random_valid_designs_solve_or_are_refused(tmp_path, seed):
     except HdgearError:
         return
     assert _library_case(d.to_toml(), tmp_path) in ("refused", "solved")
+
+
+@pytest.mark.parametrize("seed", range(0, 500, 13))
+def test_wide_designs_solve_or_are_refused(tmp_path, seed):
+    """A SolverError on a design that passed validation is a bug; so is any other exception."""
+    try:
+        d = wide_design(random.Random(seed))
+    except DesignError:
+        return
+    assert _library_case(d.to_toml(), tmp_path) in ("refused", "solved")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(500))
+def test_wide_designs_sweep(tmp_path, seed):
+    try:
+        d = wide_design(random.Random(seed))
+    except DesignError:
+        return
+    assert _library_case(d.to_toml(), tmp_path) in ("refused", "solved")
+
+
+def test_design_with_no_conjugate_point_is_refused():
+    d = wide_design(random.Random(94))          # no root of eq. (12) anywhere on the flank
+    from hdgear.solution import solve
+    with pytest.raises(DesignError, match="no root anywhere") as info:
+        solve(d)
+    assert info.value.parameter == "wave.w0_coef"
 
 
 def _cli_build(design_path: Path, out: Path, timeout=600):

@@ -8,6 +8,9 @@ from scipy.integrate import quad
 
 from hdgear.geometry.neutral import Kinematics
 
+# quad at 1e-14 reports round-off limits it cannot beat; the comparison bounds below decide
+pytestmark = pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
+
 
 @pytest.fixture(scope="module", params=["default", "second"])
 def kin(request, design, second_design):

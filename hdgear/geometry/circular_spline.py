@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import DesignError, SolverError
 from ..tolerances import TOLERANCES
@@ -34,8 +33,10 @@ class FlankPiece:
     """One smooth piece of the circular spline's right flank in S2.
 
     ``kind`` is ``"envelope"`` (curve ``curve``, parameter s in mm), ``"tip-path"``
-    (trajectory of the tip corner A, parameter φ in rad) or ``"radial"``
-    (parameter r in mm). ``t0`` → ``t1`` runs from the addendum circle toward
+    or ``"root-path"`` (trajectory of the tip corner A or the root corner C,
+    parameter φ in rad), ``"radial"`` (parameter r in mm, at angle ``psi``) or
+    ``"bridge"`` (a straight piece shorter than ``TOLERANCES.flank_bridge`` that joins
+    two curves whose structure next to B is finer than that; parameter 0 → 1). ``t0`` → ``t1`` runs from the addendum circle toward
     the root.
     """
 
@@ -44,6 +45,7 @@ class FlankPiece:
     t0: float
     t1: float
     psi: float = 0.0          # polar angle from Y2 of a radial piece, rad
+    ends: tuple | None = None  # a bridge's two end points in S2 (parameter 0 → 1)
 
 
 class CircularSplineFlank:
@@ -61,6 +63,11 @@ class CircularSplineFlank:
     def evaluate_piece(self, piece: FlankPiece, t) -> tuple[np.ndarray, np.ndarray]:
         """Exact points and unit tangents (oriented toward the root) at parameters ``t``."""
         t = np.atleast_1d(np.asarray(t, float))
+        if piece.kind == "bridge":
+            p0, p1 = (np.asarray(e, float) for e in piece.ends)
+            X = p0 + t[:, None] * (p1 - p0)
+            T = np.broadcast_to((p1 - p0) / np.linalg.norm(p1 - p0), X.shape).copy()
+            return X, T
         if piece.kind == "radial":
             ang = piece.psi
             X = np.stack([t * np.sin(ang), t * np.cos(ang)], -1)
@@ -185,8 +192,10 @@ def _newton_on_branch(envelope: Envelope, s: np.ndarray, guess: np.ndarray, sens
         phi = phi - step
         if np.all(np.abs(step) < 1e-14):
             break
-    res = envelope.f(s, phi)
-    if np.abs(res).max() > TOLERANCES.envelope_residual or np.abs(phi - guess).max() > 1e-3:
+    v = envelope.f(ss, np.concatenate([phi, phi + h, phi - h]))
+    res, fp = v[:n], (v[n:2 * n] - v[2 * n:]) / (2 * h)
+    if (np.abs(res).max() > TOLERANCES.envelope_residual or np.abs(phi - guess).max() > 1e-3
+            or np.any(fp * sense <= 0)):       # converged onto the neighbouring branch's root
         return None
     return phi
 
@@ -265,10 +274,15 @@ def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded
     winner = np.argmax(psi, axis=0)
     reached = np.isfinite(psi.max(axis=0))
     if not reached[0]:
-        raise DesignError("circular_spline.addendum_clearance", r_add - envelope.kin.curve.a,
-                          "no conjugate flank reaches the circular spline's tip circle")
+        raise DesignError("circular_spline.addendum_clearance", _c1(envelope, r_add),
+                          "no part of the flexspline tooth reaches the circular spline's tip circle; "
+                          "lower addendum_clearance or raise wave.w0_coef")
     # runs of one winning source; above the last reached radius the flank is radial
     top = int(np.nonzero(reached)[0].max())
+    if not reached[:top + 1].all():
+        gap = radii[:top + 1][~reached[:top + 1]]
+        raise SolverError(f"no part of the flexspline tooth reaches radii {gap.min():.6f} … {gap.max():.6f} mm "
+                          "between the circular spline's tip and root circles: its flank is undefined there")
     runs = []
     start = 0
     for i in range(1, top + 1):
@@ -286,16 +300,38 @@ def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded
     bounds = [[param_at(src, a), param_at(src, b)] for src, a, b in runs]
     # start on the addendum circle exactly
     src0 = runs[0][0]
-    bounds[0][0] = evaluator.on_radius(sources[src0], bounds[0][0], bounds[0][1], r_add)
-    for k in range(len(runs) - 1):
+    bounds[0][0] = evaluator.on_radius(sources[src0], bounds[0][0], r_add)
+    bridges: dict[int, tuple] = {}
+    k = 0
+    while k < len(runs) - 1:
         sa, sb = sources[runs[k][0]], sources[runs[k + 1][0]]
-        ua, ub = evaluator.intersect(sa, bounds[k][1], sb, bounds[k + 1][0])
+        try:
+            ua, ub = evaluator.intersect(sa, bounds[k][1], sb, bounds[k + 1][0])
+        except SolverError:
+            # next to a fold the boundary can pass through a piece of the fold's other branch
+            # too short for the radius grid to see (nanometres): route the junction through it
+            detour = evaluator.fold_detour(sources, sa, bounds[k][1], sb, bounds[k + 1][0])
+            if detour is None:
+                ua, ub, gap = evaluator.closest_approach(sa, bounds[k][1], sb, bounds[k + 1][0])
+                if gap > TOLERANCES.flank_bridge:
+                    raise
+                bounds[k][1], bounds[k + 1][0] = ua, ub
+                bridges[k] = (evaluator.at(sa, [ua])[0], evaluator.at(sb, [ub])[0])
+                k += 1
+                continue
+            ua, i_mid, m0, m1, ub = detour
+            runs.insert(k + 1, (i_mid, runs[k][2], runs[k][2]))
+            bounds.insert(k + 1, [m0, m1])
+            bounds[k][1], bounds[k + 2][0] = ua, ub
+            k += 2
+            continue
         bounds[k][1], bounds[k + 1][0] = ua, ub
+        k += 1
     last = sources[runs[-1][0]]
     X_end = evaluator.at(last, np.array([bounds[-1][1]]))[0]
     r_end = float(np.hypot(*X_end))
     if r_end < r_ded - 1e-9 and top == radii.size - 1:
-        bounds[-1][1] = evaluator.on_radius(last, bounds[-1][0], bounds[-1][1], r_ded)
+        bounds[-1][1] = evaluator.on_radius(last, bounds[-1][1], r_ded)
         r_end = r_ded
     elif top < radii.size - 1:
         # the source ends below r_ded: end it at its outermost point (the apex of its reach)
@@ -314,16 +350,21 @@ def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded
                 runs.append((i_tip, top, top))
                 bounds.append([phi_A, phi_top])
                 r_end = r_top
-    for (src, _, _), (t0, t1) in zip(runs, bounds):
+    for k, ((src, _, _), (t0, t1)) in enumerate(zip(runs, bounds)):
         _, _, kind, curve = sources[src]
         pieces.append(FlankPiece(kind=kind, curve=curve, t0=float(t0), t1=float(t1)))
+        if k in bridges:
+            p0, p1 = bridges[k]
+            if np.linalg.norm(p1 - p0) > 0:
+                pieces.append(FlankPiece(kind="bridge", curve=0, t0=0.0, t1=1.0,
+                                         ends=(tuple(map(float, p0)), tuple(map(float, p1)))))
     flank = CircularSplineFlank(envelope, domain, pieces, r_add, r_ded)
     if r_end < r_ded - 1e-12:
         X_end = flank.evaluate_piece(pieces[-1], [pieces[-1].t1])[0][0]
         pieces.append(FlankPiece(kind="radial", curve=0, t0=r_end, t1=r_ded,
                                  psi=float(np.arctan2(X_end[0], X_end[1]))))
     if flank.psi_add >= half_pitch_angle:
-        raise DesignError("circular_spline.addendum_clearance", r_add - envelope.kin.curve.a,
+        raise DesignError("circular_spline.addendum_clearance", _c1(envelope, r_add),
                           f"the circular spline's tooth has no tip land: its flanks meet at "
                           f"ψ = {np.degrees(flank.psi_add):.4f}° ≥ half pitch {np.degrees(half_pitch_angle):.4f}°; "
                           "raise addendum_clearance")
@@ -348,6 +389,46 @@ class _Evaluator:
         u = np.clip(u, branch.s.min(), branch.s.max())
         return self.envelope.point(u, branch_phi(self.envelope, branch, u))[0]
 
+    def fold_detour(self, sources, sa, ua: float, sb, ub: float):
+        """Join ``sa`` to ``sb`` through the other branch of a fold; None if no fold fits.
+
+        Returns (u on sa, index of the middle source, its start, its end, u on sb).
+        """
+        def index(curve):
+            return next(i for i, src in enumerate(sources) if src[2] == "envelope" and src[3] == curve)
+        for fold in self.domain.folds:
+            pair = (1, 2) if fold.arc == "convex" else (3, 4)
+            for first, other in ((sb, sa), (sa, sb)):
+                if first[2] != "envelope" or first[3] not in pair:
+                    continue
+                mid_curve = pair[1] if first[3] == pair[0] else pair[0]
+                if other[2] == "envelope" and other[3] == mid_curve:
+                    continue
+                mid = sources[index(mid_curve)]
+                try:
+                    if first is sb:         # sa → mid (crossing) → fold → sb
+                        u_a, u_m = self.intersect(sa, ua, mid, fold.s)
+                        return u_a, index(mid_curve), u_m, fold.s, fold.s
+                    u_m, u_b = self.intersect(mid, fold.s, sb, ub)   # sa → fold → mid → sb
+                    return fold.s, index(mid_curve), fold.s, u_m, u_b
+                except SolverError:
+                    continue
+        return None
+
+    def closest_approach(self, sa, ua: float, sb, ub: float) -> tuple[float, float, float]:
+        """Parameters of the closest points of two sources near (ua, ub), and their distance."""
+        (la, ha), (lb, hb) = self.limits(sa), self.limits(sb)
+        wa, wb = 0.05 * (ha - la), 0.05 * (hb - lb)
+        for _ in range(3):          # zoom in twice around the closest pair
+            ta = np.clip(np.linspace(ua - wa, ua + wa, 201), la, ha)
+            tb = np.clip(np.linspace(ub - wb, ub + wb, 201), lb, hb)
+            A, B = self.at(sa, ta), self.at(sb, tb)
+            dist = np.linalg.norm(A[:, None, :] - B[None, :, :], axis=2)
+            i, j = np.unravel_index(np.argmin(dist), dist.shape)
+            ua, ub = float(ta[i]), float(tb[j])
+            wa, wb = 4.0 * (ta[1] - ta[0]), 4.0 * (tb[1] - tb[0])
+        return ua, ub, float(dist[i, j])
+
     def limits(self, source) -> tuple[float, float]:
         _, par, kind, curve = source
         if kind in ("tip-path", "root-path"):
@@ -355,25 +436,23 @@ class _Evaluator:
         branch = self.domain.branch(curve)
         return float(branch.s.min()), float(branch.s.max())
 
-    def on_radius(self, source, u0: float, u1: float, radius: float) -> float:
-        """Parameter where the source crosses ``radius``: secant steps from the run's ends, then checked."""
-        g = lambda u: float(np.hypot(*self.at(source, [u])[0]) - radius)  # noqa: E731
-        lo, hi = _widen(g, u0, u1, source)
-        x0, x1 = lo, hi
-        g0, g1 = g(x0), g(x1)
-        for _ in range(60):
-            if g1 == g0:
-                break
-            x2 = x1 - g1 * (x1 - x0) / (g1 - g0)
-            if not min(lo, hi) <= x2 <= max(lo, hi):      # leave the bracket: fall back to Brent
-                return brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-            x0, g0, x1, g1 = x1, g1, x2, g(x2)
-            if abs(g1) < 1e-13 or abs(x1 - x0) < 1e-15:
-                break
-        if abs(g1) > 1e-11:
-            raise SolverError(f"{source[2]} {source[3]}: crossing of radius {radius:.6f} mm not found "
-                              f"(residual {g1:.3g} mm)")
-        return x1
+    def on_radius(self, source, u_guess: float, radius: float) -> float:
+        """Parameter where the source crosses ``radius``, nearest ``u_guess``.
+
+        The crossing is bracketed on the source's own exact samples (never past
+        its parameter limits) and refined by the checked solver.
+        """
+        P, par = source[0], source[1]
+        r = np.hypot(P[:, 0], P[:, 1]) - radius
+        k = np.nonzero(r[:-1] * r[1:] <= 0)[0]
+        if k.size == 0:
+            raise SolverError(f"{source[2]} {source[3]} never reaches radius {radius:.6f} mm "
+                              f"(it spans {r.min() + radius:.6f} … {r.max() + radius:.6f} mm)")
+        k = int(k[np.argmin(np.abs(par[k] - u_guess))])
+        g = lambda u, idx: np.hypot(*self.at(source, u).T) - radius  # noqa: E731
+        return float(bracketed_roots(g, np.array([par[k]]), np.array([par[k + 1]]),
+                                     what=f"{source[2]} {source[3]} on radius {radius:.6f} mm",
+                                     ftol=TOLERANCES.branch_intersection)[0])
 
     def apex(self, source, u0: float, u1: float) -> float:
         """Parameter of the source's outermost point near [u0, u1], within its own limits."""
@@ -446,12 +525,6 @@ def _scale(source) -> float:
     return 1e-3 if source[2] in ("tip-path", "root-path") else 1e-2
 
 
-def _widen(g, u0, u1, source):
-    lo, hi = sorted((u0, u1))
-    step = max(hi - lo, _scale(source))
-    for _ in range(30):
-        if g(lo) * g(hi) <= 0:
-            return lo, hi
-        lo, hi = lo - step, hi + step
-        step *= 2
-    raise SolverError(f"{source[2]} {source[3]}: radius not bracketed on the circular spline's flank")
+def _c1(envelope: Envelope, r_add: float) -> float:
+    """The addendum clearance behind a tip circle, for messages (rounded off binary noise)."""
+    return float(f"{r_add - envelope.kin.curve.a - envelope.tooth.y_root:.10g}")
