@@ -158,7 +158,8 @@ class Assembly:
     @cached_property
     def _wall_samples(self) -> int:
         r = self.kin.r_m - self.fs.tooth.y_root
-        return int(np.ceil(2.0 * np.pi * r / chord_for_sag(self.kin.curve.b ** 2 / self.kin.curve.a - 1.0, self.sag)))
+        n = int(np.ceil(2.0 * np.pi * r / chord_for_sag(self.kin.curve.b ** 2 / self.kin.curve.a - 1.0, self.sag)))
+        return n + n % 2          # even: the wall's samples come in pairs half a turn apart
 
     def _root_lands(self, theta, phi, Ca, Cb) -> np.ndarray:
         """Every deformed root land at once (the arithmetic of gears._deformed_root_land, vectorised)."""

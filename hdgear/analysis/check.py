@@ -254,7 +254,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     t0 = time.perf_counter()
     asm = Assembly(solution, against, sag=sag)
     engine = ClearanceEngine(asm, design.check.mesh_gap)
-    overlap2d = Overlap2D(asm)
+    overlap2d = Overlap2D(asm, tol)
     width = float(min(solution.design.resolved_values()["flexspline"]["width"],
                       asm.cs.design.resolved_values()["circular_spline"]["width"]))
     times["set-up"] = time.perf_counter() - t0
@@ -277,7 +277,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
             state = asm.state(float(theta))
             t_state += time.perf_counter() - t
             if pool is not None:
-                pool.submit(float(theta), state.outline, state.inner_wall)
+                pool.submit(float(theta), state.outline, state.inner_wall, half_turn_symmetric(state))
             t = time.perf_counter()
             c = engine.evaluate(state)
             t_clear += time.perf_counter() - t
@@ -305,6 +305,19 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     return CheckResult(design=design.name, against=None if against is None else against.design.name,
                        z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=float(design.check.mesh_gap),
                        sag=sag, angles=results, at_zero=at_zero, with_3d=with_3d, width=width, times=times)
+
+
+def half_turn_symmetric(state) -> bool:
+    """True when the state is unchanged by a half turn about the axis: every vertex's twin half a turn
+    away within 1 nm (round-off of the rotation relation's inversion is ~0.1 nm)."""
+    z = state.teeth.shape[0]
+    wall = state.inner_wall
+    if z % 2 or len(wall) % 2:
+        return False
+    P = state.outline.reshape(z, -1, 2)
+    ok_teeth = np.abs(P[z // 2:] + P[: z // 2]).max() < 1e-6
+    ok_wall = np.abs(wall[len(wall) // 2:] + wall[: len(wall) // 2]).max() < 1e-6
+    return bool(ok_teeth and ok_wall)
 
 
 def _angle_result(c: ToothClearance, state, pieces: list[Overlap], tol: float) -> AngleResult:

@@ -168,7 +168,11 @@ class ClearanceEngine:
         z = asm.z_flex
         alpha = state.space * asm.pitch_circ
         ca, sa = np.cos(alpha), np.sin(alpha)
-        rot = lambda v: np.stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]], -1)  # noqa: E731
+        # every tooth's points into the frame of its space: rotate by −α, (Zr, ..., 2)
+        rot = lambda v: np.stack([ca.reshape((-1,) + (1,) * (v.ndim - 2)) * v[..., 0]  # noqa: E731
+                                  + sa.reshape((-1,) + (1,) * (v.ndim - 2)) * v[..., 1],
+                                  -sa.reshape((-1,) + (1,) * (v.ndim - 2)) * v[..., 0]
+                                  + ca.reshape((-1,) + (1,) * (v.ndim - 2)) * v[..., 1]], -1)
         O, n = rot(state.origin), rot(state.axis)         # tooth frames in the frame of their space
         t = np.stack([-n[:, 1], n[:, 0]], -1)
 
@@ -178,35 +182,35 @@ class ClearanceEngine:
         rel_y = W[None, :, 1] - O[:, None, 1]
         X = rel_x * t[:, None, 0] + rel_y * t[:, None, 1]
         Y = rel_x * n[:, None, 0] + rel_y * n[:, None, 1]
-        side_best = np.full((3, z), np.inf)
-        best_abs = np.full(X.shape, np.inf)
-        best_val = np.full(X.shape, np.inf)
-        best_side = np.zeros(X.shape, dtype=int)
+        # every feature's signed distance, (9, Zr, Nw): five arcs (inside their sectors), four corners
+        vals, sides = [], []
         for cx, cy, R, a0, sweep, inside, side in self.arcs:
-            side = int(side)
             vx, vy = X - cx, Y - cy
-            dist = np.hypot(vx, vy)
             # inside the arc's sector (every sweep here is below π): between its two end rays
             c0, s0, c1, s1 = np.cos(a0), np.sin(a0), np.cos(a0 + sweep), np.sin(a0 + sweep)
             inrange = (c0 * vy - s0 * vx >= 0.0) & (vx * s1 - vy * c1 >= 0.0)
-            val = np.where(inrange, inside * (dist - R), np.inf)
-            if side == 1:     # the tip land's clearance is to the root of the space; elsewhere its ends
-                # (the corners A) meet the flanks, and count there
-                side = np.where(self.on_root[None, :], 1, np.where(X < 0.0, 0, 2))
-            self._keep(best_abs, best_val, best_side, val, side)
+            vals.append(np.where(inrange, inside * (np.hypot(vx, vy) - R), np.inf))
+            if int(side) == 1:   # the tip land's clearance is to the root of the space; elsewhere its
+                # ends (the corners A) meet the flanks, and count with them
+                sides.append(np.where(self.on_root[None, :], 1, np.where(X < 0.0, 0, 2)))
+            else:
+                sides.append(np.full(X.shape, int(side)))
         for (cx, cy), side, is_C in zip(self.corners, self.corner_side.tolist(), self.corner_is_C.tolist()):
             dist = np.hypot(X - cx, Y - cy)
-            val = np.where(is_C & (Y < self.y_root), -dist, dist) if is_C else dist
-            if is_C:      # beyond C, over the root land, the root-land check speaks
-                val = np.where(np.abs(X) > abs(cx), np.inf, val)
-            self._keep(best_abs, best_val, best_side, val, side)
-        for side in range(3):
-            side_best[side] = np.where(best_side == side, best_val, np.inf).min(axis=1)
+            if is_C:      # inside the material below C it is penetration; beyond C the root land speaks
+                dist = np.where(np.abs(X) > abs(cx), np.inf, np.where(Y < self.y_root, -dist, dist))
+            vals.append(dist)
+            sides.append(np.full(X.shape, side))
+        vals = np.stack(vals)
+        nearest = np.argmin(np.abs(vals), axis=0)[None]
+        best_val = np.take_along_axis(vals, nearest, 0)[0]
+        best_side = np.take_along_axis(np.stack(sides), nearest, 0)[0]
+        side_best = np.stack([np.where(best_side == k, best_val, np.inf).min(axis=1) for k in range(3)])
 
         # flexspline corners → circular spline
         local = state.teeth
         idx = self._corner_index
-        Pc = np.stack([rot(local[:, i]) for i in idx], 1)          # (Zr, 4, 2)
+        Pc = rot(local[:, idx])                                     # (Zr, 4, 2)
         dc = self.signed_distance_to_cs(Pc.reshape(-1, 2)).reshape(z, 4)
         left = np.minimum(side_best[0], dc[:, :2].min(axis=1))
         right = np.minimum(side_best[2], dc[:, 2:].min(axis=1))
@@ -215,8 +219,7 @@ class ClearanceEngine:
         # root lands → circular spline (each in the frame of its tooth's space)
         L = state.lands
         m = L.shape[1]
-        Lr = np.stack([ca[:, None] * L[..., 0] + sa[:, None] * L[..., 1],
-                       -sa[:, None] * L[..., 0] + ca[:, None] * L[..., 1]], -1)
+        Lr = rot(L)
         root = self.signed_distance_to_cs(Lr.reshape(-1, 2)).reshape(z, m).min(axis=1)
 
         play_ccw, play_cw = self._play(rot, local)
@@ -234,17 +237,9 @@ class ClearanceEngine:
         loc = self.asm.local_tooth
         return [int(np.argmin(np.linalg.norm(loc - c, axis=1))) for c in self.corners]
 
-    @staticmethod
-    def _keep(best_abs, best_val, best_side, val, side):
-        a = np.abs(val)
-        better = a < best_abs
-        best_abs[better] = a[better]
-        best_val[better] = val[better]
-        best_side[better] = side[better] if np.ndim(side) else side
-
     def _play(self, rot, teeth):
         """Rotation each way about the axis to first contact, per tooth (rad; NaN out of the ring)."""
-        P = np.stack([rot(teeth[:, k]) for k in range(teeth.shape[1])], 1)
+        P = rot(teeth)
         r = np.hypot(P[..., 0], P[..., 1])
         psi = np.arctan2(P[..., 1], P[..., 0])
         half = self.asm.space_half_angle(r)

@@ -63,8 +63,9 @@ class Overlap:
 class Overlap2D:
     """Polygon overlap of an :class:`Assembly` at any angle."""
 
-    def __init__(self, assembly: Assembly):
+    def __init__(self, assembly: Assembly, tolerance: float):
         self.asm = assembly
+        self.tolerance = float(tolerance)
         r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
         ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
         outer = r_out * np.stack([np.cos(ang), np.sin(ang)], -1)
@@ -93,9 +94,12 @@ class Overlap2D:
             return []
         parts = np.array(parts, dtype=object)
         # search to 2 % of each piece's thickness scale (area / perimeter ≈ a third of a lens's
-        # thickness), i.e. to better than 1 % of its depth
-        scale = shapely.area(parts) / shapely.length(parts)
-        mic = shapely.maximum_inscribed_circle(parts, tolerance=np.maximum(2e-2 * scale, 1e-10))
+        # thickness), i.e. to better than 1 % of its depth; pieces too small to hold a disc of the
+        # tolerance's diameter (contact slivers) only to 20 %
+        area = shapely.area(parts)
+        scale = area / shapely.length(parts)
+        could = 2.0 * np.sqrt(area / np.pi) > self.tolerance
+        mic = shapely.maximum_inscribed_circle(parts, tolerance=np.maximum(np.where(could, 2e-2, 0.2) * scale, 1e-10))
         depth = 2.0 * shapely.length(mic)
         centre = shapely.get_coordinates(shapely.get_point(mic, 0))
         asm = self.asm

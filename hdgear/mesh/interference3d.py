@@ -92,6 +92,15 @@ class ManifoldCheck:
         ring = section.extrude(self.width + 2.0 * _MARGIN).translate((0.0, 0.0, -_MARGIN))
         self.ring = _checked(ring, "extruding the circular-spline ring")
         self.ring_area = section.area()
+        self.r_outer = float(r_outer)
+        self._ring_half = None
+
+    @property
+    def ring_half(self) -> m3.Manifold:
+        """The half of the ring with x ≥ 0 (for states symmetric under a half turn)."""
+        if self._ring_half is None:
+            self._ring_half = _checked(self.ring.trim_by_plane((1.0, 0.0, 0.0), 0.0), "halving the ring")
+        return self._ring_half
 
     def band(self, outline: np.ndarray, inner_wall: np.ndarray) -> m3.Manifold:
         """The flexspline tooth band: ``outline`` (ccw) with ``inner_wall`` as its hole, extruded."""
@@ -102,10 +111,38 @@ class ManifoldCheck:
                               "expected 2 (toothed outline and inner wall)")
         return _checked(section.extrude(self.width), "extruding the flexspline band")
 
-    def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray) -> Intersection3D:
+    def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray,
+                  symmetric: bool = False) -> Intersection3D:
+        """Intersect the band of this state with the ring.
+
+        ``symmetric``: the state is unchanged by a half turn (both tooth numbers even, as with a
+        two-lobe wave generator), so the half x ≥ 0 is intersected and the volume doubled. The cut
+        runs within a mesh period of the minor axis, where teeth are out of mesh; if a piece of the
+        intersection reaches the cut anyway, the whole ring is intersected instead.
+        """
+        if symmetric:
+            half = self._intersect_half(theta, outline, inner_wall)
+            if half is not None:
+                return half
         band = self.band(outline, inner_wall)
         inter = _checked(self.ring ^ band, "intersecting the band with the ring")
-        volume = float(inter.volume())
+        return self._measure(theta, inter, 1.0)
+
+    def _intersect_half(self, theta, outline, inner_wall):
+        R = 2.0 * self.r_outer
+        section = m3.CrossSection([np.ascontiguousarray(outline), np.ascontiguousarray(inner_wall[::-1])],
+                                  m3.FillRule.EvenOdd)
+        section = section ^ m3.CrossSection.square((R, 2.0 * R)).translate((0.0, -R))
+        band = _checked(section.extrude(self.width), "extruding the half flexspline band")
+        inter = _checked(self.ring_half ^ band, "intersecting the half band with the half ring")
+        if not inter.is_empty():
+            lo = np.asarray(inter.bounding_box()).reshape(2, 3)[0]
+            if lo[0] < 1e-6:                       # a piece reaches the cut: do the whole ring
+                return None
+        return self._measure(theta, inter, 2.0)
+
+    def _measure(self, theta, inter, copies: float) -> Intersection3D:
+        volume = float(inter.volume()) * copies
         if inter.is_empty() or volume <= 0.0:
             return Intersection3D(theta, 0.0, 0.0, [], 0)
         mid = inter.slice(self.width / 2.0)
@@ -118,7 +155,9 @@ class ManifoldCheck:
                     lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
                     c = (lo + hi) / 2.0
                     pieces.append((float(piece.volume()), float(c[0]), float(c[1])))
-        return Intersection3D(theta, volume, depth, pieces, inter.num_tri())
+                    if copies == 2.0:              # its twin a half turn away
+                        pieces.append((float(piece.volume()), float(-c[0]), float(-c[1])))
+        return Intersection3D(theta, volume, depth, pieces, inter.num_tri() * int(copies))
 
 
 def _inradius(section: m3.CrossSection, tolerance: float) -> float:
@@ -154,8 +193,7 @@ def _init_worker() -> None:
 
 
 def _work(job) -> Intersection3D:
-    theta, outline, wall = job
-    return _CHECK.intersect(theta, outline, wall)
+    return _CHECK.intersect(*job)
 
 
 class IntersectionPool:
@@ -179,11 +217,11 @@ class IntersectionPool:
             self._pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"),
                                              initializer=_init_worker)
 
-    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray) -> None:
+    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False) -> None:
         if self._pool is None:
-            self._results.append(self.check.intersect(theta, outline, wall))
+            self._results.append(self.check.intersect(theta, outline, wall, symmetric))
         else:
-            self._futures.append(self._pool.submit(_work, (theta, outline, wall)))
+            self._futures.append(self._pool.submit(_work, (theta, outline, wall, symmetric)))
 
     def results(self, progress=None) -> list[Intersection3D]:
         out = list(self._results)
