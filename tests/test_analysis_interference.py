@@ -93,3 +93,32 @@ def test_2d_and_3d_verdicts_agree_on_a_sweep(name, changes, against, broken, sol
     assert r.interference == broken, name
     for a in r.angles:
         assert a.volume_3d == pytest.approx(a.overlap_area * r.width, rel=0.02, abs=1e-6)
+
+
+def test_half_ring_equals_the_whole_ring(solution):
+    """The 3D check intersects half the ring for half-turn symmetric states; the whole ring agrees."""
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.check import half_turn_symmetric
+    from hdgear.mesh.interference3d import ManifoldCheck
+    fs = solve(default_design().with_changes(wave={"w0_coef": 1.10}))
+    asm = Assembly(fs, solution)
+    ring = ManifoldCheck(asm.cs_outline, asm.r_ded + 1.0, 7.5, 1e-3)
+    st = asm.state(0.011)
+    assert half_turn_symmetric(st)
+    whole = ring.intersect(st.theta, st.outline, st.inner_wall, symmetric=False)
+    half = ring.intersect(st.theta, st.outline, st.inner_wall, symmetric=True)
+    assert half.volume == pytest.approx(whole.volume, rel=1e-5)
+    assert half.depth == pytest.approx(whole.depth, rel=1e-3)
+    assert len(half.pieces) == len(whole.pieces) > 0
+
+
+def test_a_failed_manifold_status_raises_kernel_error():
+    import manifold3d as m3
+
+    from hdgear.errors import KernelError
+    from hdgear.mesh.interference3d import _checked
+    # two triangles sharing an edge the same way round: not an oriented 2-manifold
+    bad = m3.Manifold(m3.Mesh64(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]),
+                                np.array([[0, 1, 2], [0, 1, 3]], dtype=np.uint64)))
+    with pytest.raises(KernelError, match="status"):
+        _checked(bad, "building a test solid")
