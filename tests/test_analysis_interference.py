@@ -52,6 +52,8 @@ def test_bigger_deformation_against_the_default_ring_is_caught(w0_against_defaul
     assert j["worst_interference"]["tooth"] == deepest.tooth
     assert j["worst_interference"]["theta_deg"] == pytest.approx(np.degrees(deepest.theta))
     assert j["min_clearance_mm"] < -10 * r.tolerance
+    # signed distance and overlap thickness, two computations, one penetration
+    assert r.min_clearance == pytest.approx(-deepest.depth, rel=0.03)
     assert "INTERFERENCE" in r.summary() and "tooth" in r.summary()
 
 
@@ -63,8 +65,9 @@ def test_negative_addendum_clearance_is_caught():
     # the circular spline's tips sit 20 µm inside the flexspline's root at the major axis
     assert deepest.depth == pytest.approx(0.02, abs=0.005)
     assert {0, 80} & set(r.interfering_teeth)
-    # the clearance engine sees the same: the root lands near the major axis penetrate
+    # the clearance engine sees the same: the root lands near the major axis penetrate, as deep
     assert r.at_zero.root[0] < -0.015
+    assert r.min_clearance == pytest.approx(-deepest.depth, rel=0.03)
 
 
 SWEEP = [

@@ -143,7 +143,9 @@ class CheckResult:
                      + ("3D manifold3d: " + ('interference' if self.interference_3d else 'none')
                         + (f", max volume {max(a.volume_3d for a in self.angles):.3g} mm³" if self.angles else "")
                         if self.with_3d else "3D check skipped (--no-3d)"))
-        lines.append(f"min clearance {self.min_clearance * 1e3:.3f} µm at tooth {w.worst_tooth} ({w.worst_part}), "
+        mc = self.min_clearance * 1e3
+        mc_txt = f"{mc:.3f} µm" if abs(mc) >= 1e-3 else f"{mc:.1e} µm (flanks in contact)"
+        lines.append(f"min clearance {mc_txt} at tooth {w.worst_tooth} ({w.worst_part}), "
                      f"θ = {np.degrees(w.theta):.4f}°")
         e = np.array([a.engaged for a in self.angles])
         lines.append(f"teeth in mesh at θ = 0: {self.angles[0].engaged} of {z} "

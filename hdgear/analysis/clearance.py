@@ -122,12 +122,23 @@ class ClearanceEngine:
 
     # ------------------------------------------------------------------ window
     @cached_property
+    def _polyline(self) -> np.ndarray:
+        """The window's polyline with its chords split evenly to at most 5 µm (the same curve), so that
+        the segment nearest a point always ends at one of the point's nearest vertices."""
+        W = self.window
+        d = np.diff(W, axis=0)
+        n = np.maximum(1, np.ceil(np.linalg.norm(d, axis=1) / 5e-3).astype(int))
+        u = [np.arange(k) / k for k in n]
+        pts = np.concatenate([W[i] + np.outer(u[i], d[i]) for i in range(len(d))] + [W[-1:]])
+        return pts
+
+    @cached_property
     def _tree(self) -> cKDTree:
-        return cKDTree(self.window)
+        return cKDTree(self._polyline)
 
     @cached_property
     def _segments(self):
-        W = self.window
+        W = self._polyline
         d = np.diff(W, axis=0)
         L = np.linalg.norm(d, axis=1)
         nrm = np.stack([-d[:, 1], d[:, 0]], -1) / L[:, None]      # left of travel: the bore (free)
@@ -138,12 +149,12 @@ class ClearanceEngine:
 
         Positive in the bore (free space), negative inside the circular spline.
         """
-        W = self.window
+        W = self._polyline
         d, L, nrm = self._segments
-        _, k = self._tree.query(P)
+        _, near = self._tree.query(P, k=4)
         best = np.full(len(P), np.inf)
         sign = np.zeros(len(P))
-        for seg in (k - 1, k):
+        for seg in [near[:, j] + o for j in range(near.shape[1]) for o in (-1, 0)]:
             seg = np.clip(seg, 0, len(W) - 2)
             v = P - W[seg]
             u = np.einsum("ij,ij->i", v, d[seg]) / (L[seg] ** 2)
