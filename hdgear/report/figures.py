@@ -311,8 +311,8 @@ def _backlash(state, clearance) -> Figure:
 
 
 def _clearance_vs_theta(result: CheckResult) -> Figure:
-    fig = Figure(figsize=(9.0, 5.0))
-    ax = fig.subplots()
+    fig = Figure(figsize=(9.0, 7.0))
+    ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     th = np.degrees(result.thetas)
     parts = np.array([a.part_minima for a in result.angles]) * 1e3
     for k, name in enumerate(("left flank", "right flank", "tip land", "root land")):
@@ -320,11 +320,20 @@ def _clearance_vs_theta(result: CheckResult) -> Figure:
     ax.plot(th, [a.min_clearance * 1e3 for a in result.angles], "k-", lw=1.5, label="smallest")
     ax.axhline(-result.tolerance * 1e3, color="tab:red", ls="--", lw=0.8, label="interference tolerance")
     ax.set_yscale("symlog", linthresh=0.01)
-    ax.set_xlabel("wave-generator angle θ over one mesh period, deg")
-    ax.set_ylabel("smallest signed clearance over all teeth, µm")
+    ax.set_ylabel("smallest signed clearance\nover all teeth, µm")
     ax.set_title(f"Minimum clearance against θ ({len(th)} angles; negative is penetration)", fontsize=10)
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
+    ax2.plot(th, [a.depth_2d * 1e3 for a in result.angles], ".-", label="2D polygon overlap")
+    if result.with_3d:
+        ax2.plot(th, [a.depth_3d * 1e3 for a in result.angles], "x--", label="3D manifold3d intersection")
+    ax2.axhline(result.tolerance * 1e3, color="tab:red", ls="--", lw=0.8, label="interference tolerance")
+    ax2.axhline(2 * result.sag * 1e3, color="0.5", ls=":", lw=0.8, label="chord-error bound of contact slivers")
+    ax2.set_yscale("symlog", linthresh=0.01)
+    ax2.set_ylabel("deepest overlap, µm")
+    ax2.set_xlabel("wave-generator angle θ over one mesh period, deg")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
     return fig
 
 
