@@ -56,7 +56,8 @@ def summary(result) -> str:
     lines = [
         f"design            {result.design.name}",
         f"teeth in mesh     {c['engaged_teeth']} of {z}  (first quadrant {c['engaged_first_quadrant']} of {z // 4})",
-        f"min clearance     {c['min_clearance_mm'] * 1e3:.2f} µm over {c['angles_checked']} angles",
+        f"min clearance     {_um(c['min_clearance_mm'])} over {c['angles_checked']} angles"
+        + ("  (conjugate flanks in contact)" if abs(c['min_clearance_mm']) < c['tolerance_mm'] else ""),
         f"interference      {'YES — max penetration %.2f µm' % (c['max_penetration_mm'] * 1e3) if c['interference'] else 'none'}"
         f"  (tolerance {c['tolerance_mm'] * 1e3:g} µm)",
         f"output            {result.out_dir}",
@@ -71,6 +72,11 @@ def summary(result) -> str:
         lines.append(f"  {p.relative_to(result.out_dir)!s:<32} {_size(size):>10}")
     lines.append(f"total time        {result.times.get('total', 0.0):.1f} s")
     return "\n".join(lines)
+
+
+def _um(mm: float) -> str:
+    """A length in µm with three significant digits (contact shows as e.g. -0.0005 µm)."""
+    return f"{mm * 1e3:.3g} µm"
 
 
 def _size(n: int) -> str:
