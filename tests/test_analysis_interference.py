@@ -125,3 +125,11 @@ def test_a_failed_manifold_status_raises_kernel_error():
                                 np.array([[0, 1, 2], [0, 1, 3]], dtype=np.uint64)))
     with pytest.raises(KernelError, match="status"):
         _checked(bad, "building a test solid")
+
+
+def test_forked_workers_give_the_same_result_as_one_process(solution):
+    fs = solve(default_design().with_changes(wave={"w0_coef": 1.10}))
+    a = run_check(fs, angles=3, against=solution, workers=0)
+    b = run_check(fs, angles=3, against=solution, workers=2)
+    assert [x.volume_3d for x in a.angles] == pytest.approx([x.volume_3d for x in b.angles], rel=1e-12)
+    assert [x.depth_3d for x in a.angles] == [x.depth_3d for x in b.angles]

@@ -226,6 +226,11 @@ class Assembly:
         r = np.hypot(X[:, 0], X[:, 1])
         psi = np.arctan2(X[:, 0], X[:, 1])
         keep = np.r_[True, np.diff(r) > 0]
+        if np.diff(r).min() < -1e-9:
+            import logging
+            logging.getLogger("hdgear").warning(
+                "the circular spline's flank turns back in radius by %.3g mm; circumferential backlash "
+                "uses its outermost branch only", -np.diff(r).min())
         return r[keep], psi[keep]
 
     def space_half_angle(self, r: np.ndarray) -> np.ndarray:

@@ -239,7 +239,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     progress : callable, optional
         ``progress(stage, done, total)`` after each angle.
     workers : int, optional
-        Processes for the 3D intersections (default: up to 2, one per core); 1 runs them here.
+        Forked child processes for the 3D intersections, which run while this process does the
+        2D work (default: one per core, at most 4, none on one core); 0 runs them here, after it.
     sag : float
         Largest chord sagitta of the polygons, mm.
 
@@ -267,19 +268,23 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         t = time.perf_counter()
         from ..mesh.interference3d import IntersectionPool, ManifoldCheck
         ring = ManifoldCheck(asm.cs_outline, asm.r_ded + 2.0 * asm.cs.design.gear.module, width, tol)
-        workers = min(2, os.cpu_count() or 1) if workers is None else workers
-        pool = IntersectionPool(ring, workers if n > 1 else 1)
+        # one child per core (this process does the 2D work meanwhile); none on a single core
+        cores = os.cpu_count() or 1
+        workers = (min(4, cores) if cores > 1 else 0) if workers is None else workers
+        pool = IntersectionPool(ring, workers)
         times["3D set-up"] = time.perf_counter() - t
     results: list[AngleResult] = []
     at_zero = None
-    t_state = t_clear = t_2d = 0.0
+    t_clear = t_2d = 0.0
     try:
-        for k, theta in enumerate(thetas):
-            t = time.perf_counter()
-            state = asm.state(float(theta))
-            t_state += time.perf_counter() - t
-            if pool is not None:
-                pool.submit(float(theta), state.outline, state.inner_wall, half_turn_symmetric(state))
+        t = time.perf_counter()
+        states = [asm.state(float(theta)) for theta in thetas]
+        times["assembled states"] = time.perf_counter() - t
+        if pool is not None:            # the 3D work starts in its own processes, the 2D goes on here
+            for state in states:
+                pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
+            pool.start()
+        for k, state in enumerate(states):
             t = time.perf_counter()
             c = engine.evaluate(state)
             t_clear += time.perf_counter() - t
@@ -291,7 +296,6 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
             results.append(_angle_result(c, state, pieces, tol))
             if progress is not None:
                 progress("2D angles", k + 1, n)
-        times["assembled states"] = t_state
         times["clearance and backlash"] = t_clear
         times["2D polygon overlap"] = t_2d
         if pool is not None:

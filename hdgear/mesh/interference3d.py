@@ -184,60 +184,91 @@ def _inradius(section: m3.CrossSection, tolerance: float) -> float:
 
 
 # ---------------------------------------------------------------- several angles, several processes
-_CHECK: ManifoldCheck | None = None
-
-
-def _init_worker() -> None:
-    import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)      # the parent handles Ctrl-C and stops the pool
-
-
-def _work(job) -> Intersection3D:
-    return _CHECK.intersect(*job)
-
-
 class IntersectionPool:
-    """Run :meth:`ManifoldCheck.intersect` for many angles, in forked worker processes when allowed.
+    """Run :meth:`ManifoldCheck.intersect` for many angles, in forked child processes when allowed.
 
-    manifold3d holds the GIL, so threads would not help; the ring is built once in
-    the parent and inherited by ``fork`` (on platforms without ``fork`` the work
-    runs in this process). Results come back in submission order.
+    manifold3d holds the GIL, so threads would not help. Submit every job, then :meth:`start`:
+    each of ``workers`` children (``os.fork``; the ring and the jobs are inherited, nothing is
+    sent) takes every ``workers``-th job and writes its results back through a pipe, while the
+    caller goes on with other work; :meth:`results` collects them in submission order. Without
+    ``os.fork``, or with ``workers=0``, the jobs run in :meth:`results`. A child that fails sends its
+    exception back; one that dies raises :class:`KernelError`.
     """
 
     def __init__(self, check: ManifoldCheck, workers: int = 1):
-        import multiprocessing as mp
         self.check = check
-        self._futures = []
-        self._results = []
-        self._pool = None
-        if workers > 1 and "fork" in mp.get_all_start_methods():
-            from concurrent.futures import ProcessPoolExecutor
-            global _CHECK
-            _CHECK = check
-            self._pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"),
-                                             initializer=_init_worker)
+        self.workers = max(0, int(workers))
+        self._jobs: list[tuple] = []
+        self._children: list[tuple[int, int]] = []        # (pid, read end of its pipe)
 
     def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False) -> None:
-        if self._pool is None:
-            self._results.append(self.check.intersect(theta, outline, wall, symmetric))
-        else:
-            self._futures.append(self._pool.submit(_work, (theta, outline, wall, symmetric)))
+        self._jobs.append((theta, outline, wall, symmetric))
+
+    def start(self) -> None:
+        import os
+        if self.workers < 1 or not self._jobs or not hasattr(os, "fork"):
+            return
+        for k in range(min(self.workers, len(self._jobs))):
+            r, w = os.pipe()
+            pid = os.fork()
+            if pid == 0:                                  # the child: work, report, leave
+                os.close(r)
+                _child(self.check, self._jobs[k::self.workers], w)
+            os.close(w)
+            self._children.append((pid, r))
 
     def results(self, progress=None) -> list[Intersection3D]:
-        out = list(self._results)
-        total = len(self._futures) or len(out)
-        if progress is not None and not self._futures:
-            progress("3D intersections", total, total)
-        for k, f in enumerate(self._futures):
-            out.append(f.result())
+        import os
+        import pickle
+        total = len(self._jobs)
+        if not self._children:
+            out = []
+            for k, job in enumerate(self._jobs):
+                out.append(self.check.intersect(*job))
+                if progress is not None:
+                    progress("3D intersections", k + 1, total)
+            return out
+        out: list = [None] * total
+        done = 0
+        n = len(self._children)
+        for k, (pid, r) in enumerate(self._children):
+            chunks = []
+            while True:
+                b = os.read(r, 1 << 20)
+                if not b:
+                    break
+                chunks.append(b)
+            os.close(r)
+            os.waitpid(pid, 0)
+            self._children[k] = (0, -1)
+            if not chunks:
+                raise KernelError("manifold3d: a 3D check worker process died without a result")
+            status, payload = pickle.loads(b"".join(chunks))
+            if status != "ok":
+                raise payload if isinstance(payload, BaseException) else KernelError(str(payload))
+            out[k::n] = payload
+            done += len(payload)
             if progress is not None:
-                progress("3D intersections", k + 1, total)
+                progress("3D intersections", done, total)
+        self._children = []
         return out
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        import os
+        import signal
+        for pid, r in self._children:
+            if pid:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
+                except OSError:
+                    pass
+            if r >= 0:
+                try:
+                    os.close(r)
+                except OSError:
+                    pass
+        self._children = []
 
     def __enter__(self):
         return self
@@ -245,3 +276,27 @@ class IntersectionPool:
     def __exit__(self, *exc):
         self.close()
         return False
+
+
+def _child(check: ManifoldCheck, jobs: list, w: int) -> None:
+    """Body of a forked worker: never returns."""
+    import os
+    import pickle
+    import signal
+    code = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent handles Ctrl-C
+        try:
+            payload = pickle.dumps(("ok", [check.intersect(*job) for job in jobs]))
+        except BaseException as err:                       # noqa: BLE001 - sent to the parent
+            try:
+                payload = pickle.dumps(("error", err))
+            except Exception:                              # noqa: BLE001
+                payload = pickle.dumps(("error", f"{type(err).__name__}: {err}"))
+        view = memoryview(payload)
+        while view:
+            view = view[os.write(w, view):]
+    except BaseException:                                  # noqa: BLE001
+        code = 1
+    finally:
+        os._exit(code)
