@@ -232,7 +232,10 @@ def _dxf_loops(path, layer: str):
     doc = ezdxf.readfile(str(path))
     assert doc.units == 4                                              # mm
     ends, pts = [], []
+    entities = []
     for e in doc.modelspace().query(f'*[layer=="{layer}"]'):
+        entities.extend(e.virtual_entities() if e.dxftype() == "LWPOLYLINE" else [e])
+    for e in entities:
         kind = e.dxftype()
         if kind == "LINE":
             a, b = e.dxf.start, e.dxf.end
@@ -276,6 +279,18 @@ def _dxf_loops(path, layer: str):
                 seen.add(q)
                 stack.extend(nbrs[q])
     return loops, circles, np.array([[p[0], p[1]] for p in pts])
+
+
+def test_dxf_entities_run_head_to_tail(built):
+    """Each entity starts where the one before it ends (the order a wire-EDM path takes)."""
+    import ezdxf
+    from ezdxf import path as ezpath
+    _, out, _, _ = built
+    for part in PARTS:
+        paths = [ezpath.make_path(e) for e in ezdxf.readfile(str(out / f"{part}.dxf")).modelspace()
+                 if e.dxf.layer == "PROFILE"]
+        for a, b in zip(paths, paths[1:] + paths[:1]):
+            assert a.end.distance(b.start) < 1e-9, part
 
 
 def test_dxf_rereads_as_closed_outlines_with_the_tooth_count(built):

@@ -212,28 +212,47 @@ def write_stl(part: Part, path: Path, linear: float, angular_deg: float) -> tupl
 
 
 # ---------------------------------------------------------------------------- DXF
-def _dxf_piece(msp, piece, layer: str) -> None:
+def _dxf_profile(msp, profile: Profile, layer: str) -> None:
+    """The profile in order of travel: runs of lines and arcs as LWPOLYLINEs (bulges carry the arcs,
+    either sense), fitted B-splines as SPLINEs; each entity starts where the previous one ends."""
     attribs = {"layer": layer}
-    if piece.kind == "line":
-        msp.add_line(tuple(piece.start), tuple(piece.end), dxfattribs=attribs)
-    elif piece.kind == "arc":
-        a0 = math.degrees(math.atan2(*(piece.start - piece.center)[::-1]))
-        a1 = math.degrees(math.atan2(*(piece.end - piece.center)[::-1]))
-        if not piece.ccw:                    # DXF arcs run counter-clockwise
-            a0, a1 = a1, a0
-        msp.add_arc(tuple(piece.center), piece.radius, a0, a1, dxfattribs=attribs)
-    else:
+    pieces = profile.pieces
+    if all(p.kind in ("line", "arc") for p in pieces):
+        msp.add_lwpolyline([(*p.start, 0.0, 0.0, _bulge(p)) for p in pieces], format="xyseb", close=True,
+                           dxfattribs=attribs)
+        return
+    run: list = []
+
+    def flush():
+        if run:
+            pts = [(*p.start, 0.0, 0.0, _bulge(p)) for p in run] + [(*run[-1].end, 0.0, 0.0, 0.0)]
+            msp.add_lwpolyline(pts, format="xyseb", dxfattribs=attribs)
+            run.clear()
+
+    for piece in pieces:
+        if piece.kind in ("line", "arc"):
+            run.append(piece)
+            continue
+        flush()
         fc = piece.curve
         msp.add_open_spline([tuple(p) for p in fc.poles], degree=fc.degree, knots=list(fc.knots),
                             dxfattribs=attribs)
+    flush()
+
+
+def _bulge(piece) -> float:
+    """DXF bulge of a polyline segment: tan(sweep/4), positive counter-clockwise; 0 for a line."""
+    return 0.0 if piece.kind == "line" else math.tan(piece.sweep / 4.0)
 
 
 def write_dxf(path: Path, profile: Profile, circles: list[tuple[tuple[float, float], float, str]]) -> Path:
-    """A profile as one closed chain of LINE / ARC / SPLINE entities on layer ``PROFILE``, plus circles.
+    """A profile as one closed chain of LWPOLYLINE / SPLINE entities on layer ``PROFILE``, plus circles.
 
-    Splines are the same fitted B-splines as in the STEP (control points, knots,
-    degree), so the DXF deviates from the exact profile by the measured fit
-    deviation; end points of consecutive entities coincide. Units: mm
+    Lines and arcs are polylines with bulges (exact arcs, in the sense of travel;
+    an all-arc profile such as the flexspline's is one closed polyline); splines
+    are the same fitted B-splines as in the STEP (control points, knots, degree),
+    so the DXF deviates from the exact profile by the measured fit deviation.
+    Consecutive entities run head to tail in the profile's order. Units: mm
     ($INSUNITS = 4). ``circles``: (centre, radius, layer) for the outer rim,
     bores and bolt holes.
     """
@@ -247,8 +266,7 @@ def write_dxf(path: Path, profile: Profile, circles: list[tuple[tuple[float, flo
         for layer, colour in (("PROFILE", 1), ("OUTER", 3), ("HOLES", 5)):
             doc.layers.add(layer, color=colour)
         msp = doc.modelspace()
-        for piece in profile.pieces:
-            _dxf_piece(msp, piece, "PROFILE")
+        _dxf_profile(msp, profile, "PROFILE")
         for centre, radius, layer in circles:
             msp.add_circle(centre, radius, dxfattribs={"layer": layer})
         doc.saveas(tmp)
