@@ -367,3 +367,15 @@ def test_the_solid_check_refuses_an_open_shell_and_a_wrong_volume():
         exp.Next()
     with pytest.raises(KernelError, match="box"):
         check_solid(shell.solid(ruled=False), "open box")
+
+
+def test_plug_contour_is_the_solvers_inner_wall_less_the_bearing(solution):
+    """The plug's fitted contour against the solver's own deformed neutral curve, offset inward."""
+    from hdgear.cad.profile import wave_generator_profile
+    d = solution.design
+    offset = -(d.flexspline.d / 2 + d.resolved_values()["wave"]["bearing_section"])
+    exact = solution.neutral_offset(0.0, offset, 8192)
+    prof = wave_generator_profile(solution)
+    dev = _distance_to_polygon(exact, prof.polygon(max_chord=0.0005))
+    assert dev.max() <= d.export.spline_tol
+    assert dev.max() <= prof.report["max_deviation_um"] * 1e-3 + 1e-6
