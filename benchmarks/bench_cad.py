@@ -141,12 +141,18 @@ def ensure_bench_venv() -> Path:
 
 
 def _timed(cmd: list[str]) -> tuple[float, dict]:
+    """Run a child; (wall seconds, its JSON line with "cpu" = the child's user + system CPU seconds)."""
+    import resource
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise RuntimeError(f"{cmd[1]} failed:\n{out.stderr[-2000:]}")
-    return wall, json.loads(out.stdout.strip().splitlines()[-1])
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    row["cpu"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, row
 
 
 def bench_ring(repeat: int, skip_bd: bool) -> None:
@@ -173,8 +179,10 @@ def bench_ring(repeat: int, skip_bd: bool) -> None:
         work_theirs = statistics.median(r[1]["build"] + r[1]["step"] + r[1]["stl"] for r in theirs)
         print(f"{work_theirs:>14.3f}")
         print(f"{'whole process (s)':<28}{wall(ours):>12.3f}{wall(theirs):>14.3f}")
+        print(f"{'whole process, CPU (s)':<28}{med(ours, 'cpu'):>12.3f}{med(theirs, 'cpu'):>14.3f}")
         print(f"\nratio bd_warehouse / hdgear: {work_theirs / work_ours:.2f}× for the work itself, "
-              f"{wall(theirs) / wall(ours):.2f}× for whole processes (goal ≥ 4×)")
+              f"{wall(theirs) / wall(ours):.2f}× for whole processes, "
+              f"{med(theirs, 'cpu') / med(ours, 'cpu'):.2f}× in CPU time (goal ≥ 4×)")
         print(f"volumes: hdgear {med(ours, 'volume'):.2f} mm³ ({med(ours, 'triangles'):.0f} triangles), "
               f"bd_warehouse {med(theirs, 'volume'):.2f} mm³")
     else:
