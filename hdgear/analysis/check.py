@@ -239,8 +239,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     progress : callable, optional
         ``progress(stage, done, total)`` after each angle.
     workers : int, optional
-        Forked child processes for the 3D intersections, which run while this process does the
-        2D work (default: one per core, at most 4, none on one core); 0 runs them here, after it.
+        Worker processes for the 3D intersections, which run while this process does the 2D
+        work (default: one per core, at most 4, none on one core); 0 runs them here, after it.
     sag : float
         Largest chord sagitta of the polygons, mm.
 
@@ -271,7 +271,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         # one child per core (this process does the 2D work meanwhile); none on a single core
         cores = os.cpu_count() or 1
         workers = (min(4, cores) if cores > 1 else 0) if workers is None else workers
-        pool = IntersectionPool(ring, workers)
+        pool = IntersectionPool(ring, workers, ring.args)
         times["3D set-up"] = time.perf_counter() - t
     results: list[AngleResult] = []
     at_zero = None

@@ -81,6 +81,7 @@ class ManifoldCheck:
     """
 
     def __init__(self, bore: np.ndarray, r_outer: float, width: float, tolerance: float):
+        self.args = (np.asarray(bore), float(r_outer), float(width), float(tolerance))
         self.width = float(width)
         self.tolerance = float(tolerance)
         ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
@@ -185,43 +186,49 @@ def _inradius(section: m3.CrossSection, tolerance: float) -> float:
 
 # ---------------------------------------------------------------- several angles, several processes
 class IntersectionPool:
-    """Run :meth:`ManifoldCheck.intersect` for many angles, in forked child processes when allowed.
+    """Run :meth:`ManifoldCheck.intersect` for many angles, in worker processes when asked.
 
-    manifold3d holds the GIL, so threads would not help. Submit every job, then :meth:`start`:
-    each of ``workers`` children (``os.fork``; the ring and the jobs are inherited, nothing is
-    sent) takes every ``workers``-th job and writes its results back through a pipe, while the
-    caller goes on with other work; :meth:`results` collects them in submission order. Without
-    ``os.fork``, or with ``workers=0``, the jobs run in :meth:`results`. A child that fails sends its
-    exception back; one that dies raises :class:`KernelError`.
+    manifold3d holds the GIL, so threads would not help, and a forked child can deadlock on a
+    thread pool it inherits without its threads; the workers are therefore fresh interpreters
+    (``python -m hdgear.mesh.worker``). Submit every job, then :meth:`start`: the jobs go to a
+    temporary file, each of ``workers`` processes builds the ring itself and takes every
+    ``workers``-th job while the caller goes on with other work; :meth:`results` collects them in
+    submission order. With ``workers=0`` the jobs run in :meth:`results`. A worker that fails
+    sends its exception back; one that dies raises :class:`KernelError`.
     """
 
-    def __init__(self, check: ManifoldCheck, workers: int = 1):
+    def __init__(self, check: ManifoldCheck, workers: int = 1, ring_args: tuple | None = None):
         self.check = check
         self.workers = max(0, int(workers))
+        self.ring_args = ring_args
         self._jobs: list[tuple] = []
-        self._children: list[tuple[int, int]] = []        # (pid, read end of its pipe)
+        self._procs: list = []
+        self._tmp = None
 
     def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False) -> None:
         self._jobs.append((theta, outline, wall, symmetric))
 
     def start(self) -> None:
-        import os
-        if self.workers < 1 or not self._jobs or not hasattr(os, "fork"):
+        import pickle
+        import subprocess
+        import sys
+        import tempfile
+        if self.workers < 1 or not self._jobs or self.ring_args is None:
             return
-        for k in range(min(self.workers, len(self._jobs))):
-            r, w = os.pipe()
-            pid = os.fork()
-            if pid == 0:                                  # the child: work, report, leave
-                os.close(r)
-                _child(self.check, self._jobs[k::self.workers], w)
-            os.close(w)
-            self._children.append((pid, r))
+        n = min(self.workers, len(self._jobs))
+        fd, path = tempfile.mkstemp(prefix="hdgear-3d-", suffix=".pickle")
+        self._tmp = path
+        with open(fd, "wb") as f:
+            pickle.dump({"ring": self.ring_args, "jobs": self._jobs}, f, protocol=pickle.HIGHEST_PROTOCOL)
+        for k in range(n):
+            self._procs.append(subprocess.Popen(
+                [sys.executable, "-m", "hdgear.mesh.worker", path, str(k), str(n)],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE))
 
     def results(self, progress=None) -> list[Intersection3D]:
-        import os
         import pickle
         total = len(self._jobs)
-        if not self._children:
+        if not self._procs:
             out = []
             for k, job in enumerate(self._jobs):
                 out.append(self.check.intersect(*job))
@@ -229,46 +236,39 @@ class IntersectionPool:
                     progress("3D intersections", k + 1, total)
             return out
         out: list = [None] * total
+        n = len(self._procs)
         done = 0
-        n = len(self._children)
-        for k, (pid, r) in enumerate(self._children):
-            chunks = []
-            while True:
-                b = os.read(r, 1 << 20)
-                if not b:
-                    break
-                chunks.append(b)
-            os.close(r)
-            os.waitpid(pid, 0)
-            self._children[k] = (0, -1)
-            if not chunks:
-                raise KernelError("manifold3d: a 3D check worker process died without a result")
-            status, payload = pickle.loads(b"".join(chunks))
+        for k, proc in enumerate(self._procs):
+            data, err = proc.communicate()
+            try:
+                status, payload = pickle.loads(data)
+            except Exception as exc:                       # noqa: BLE001
+                raise KernelError(f"manifold3d: 3D check worker {k} ended with code {proc.returncode} "
+                                  f"and no result: {err.decode(errors='replace')[-500:]}") from exc
             if status != "ok":
                 raise payload if isinstance(payload, BaseException) else KernelError(str(payload))
             out[k::n] = payload
             done += len(payload)
             if progress is not None:
                 progress("3D intersections", done, total)
-        self._children = []
         return out
 
     def close(self) -> None:
         import os
-        import signal
-        for pid, r in self._children:
-            if pid:
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                    os.waitpid(pid, 0)
-                except OSError:
-                    pass
-            if r >= 0:
-                try:
-                    os.close(r)
-                except OSError:
-                    pass
-        self._children = []
+        for proc in self._procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            for stream in (proc.stdout, proc.stderr):
+                if stream is not None:
+                    stream.close()
+        self._procs = []
+        if self._tmp is not None:
+            try:
+                os.unlink(self._tmp)
+            except OSError:
+                pass
+            self._tmp = None
 
     def __enter__(self):
         return self
@@ -276,27 +276,3 @@ class IntersectionPool:
     def __exit__(self, *exc):
         self.close()
         return False
-
-
-def _child(check: ManifoldCheck, jobs: list, w: int) -> None:
-    """Body of a forked worker: never returns."""
-    import os
-    import pickle
-    import signal
-    code = 0
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent handles Ctrl-C
-        try:
-            payload = pickle.dumps(("ok", [check.intersect(*job) for job in jobs]))
-        except BaseException as err:                       # noqa: BLE001 - sent to the parent
-            try:
-                payload = pickle.dumps(("error", err))
-            except Exception:                              # noqa: BLE001
-                payload = pickle.dumps(("error", f"{type(err).__name__}: {err}"))
-        view = memoryview(payload)
-        while view:
-            view = view[os.write(w, view):]
-    except BaseException:                                  # noqa: BLE001
-        code = 1
-    finally:
-        os._exit(code)
