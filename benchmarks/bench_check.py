@@ -61,7 +61,7 @@ def main() -> None:
     for k, v in stages.items():
         print(f"{'  ' + k:<34} {statistics.median(v):>9.3f} {min(v):>8.3f}")
     print()
-    print("The 3D intersections run in forked child processes while this process does the 2D work;")
+    print("The 3D intersections run in worker processes while this process does the 2D work;")
     print("'3D manifold3d (waiting)' is the time left waiting for them after the 2D work is done.")
 
 
