@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 install: $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/hdgear conjugate
+	$(VENV)/bin/hdgear build
 
 test: $(VENV)/.installed
 	$(PY) -m pytest
@@ -24,6 +24,9 @@ test-slow: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_solve.py
+	$(PY) benchmarks/bench_check.py
+	$(PY) benchmarks/bench_cad.py
+	$(PY) benchmarks/bench_build.py
 
 clean:
 	rm -rf $(VENV) outputs/*/ .pytest_cache

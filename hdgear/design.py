@@ -197,7 +197,7 @@ class Design:
     # ------------------------------------------------------------------ derived
     @cached_property
     def derived(self) -> Derived:
-        g, t, fs, cs = self.gear, self.tooth, self.flexspline, self.circular_spline
+        g, t, fs = self.gear, self.tooth, self.flexspline
         m = g.module
         ha, hf = t.ha_coef * m, t.hf_coef * m
         delta = math.radians(t.delta_deg)
@@ -288,7 +288,6 @@ class Design:
         ha, hf = t.ha_coef * m, t.hf_coef * m
         delta = math.radians(t.delta_deg)
         pitch = math.pi * m
-        s_half = pitch / (2.0 * (1.0 + t.k))
         y1 = t.y1 if t.y1 is not None else t.rho_a * math.sin(delta)
         y2 = t.y2 if t.y2 is not None else t.rho_f * math.sin(delta)
         arg_a = (ha + y1) / t.rho_a

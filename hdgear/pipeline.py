@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .design import Design
 from .errors import OutputError
+from .fileio import atomic_text
 from .progress import Progress
 
 __all__ = ["BuildResult", "build", "default_output_dir"]
@@ -106,7 +107,7 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress) 
         files[p.name] = p
 
     design_copy = tmp / "design.toml"
-    _atomic_text(design_copy, design.to_toml(resolved=True))
+    atomic_text(design_copy, design.to_toml(resolved=True))
     files["design.toml"] = design_copy
 
     from .report.report import write_report
@@ -115,18 +116,6 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress) 
         files[p.name] = p
     progress.done()
     return BuildResult(design=design, out_dir=tmp, files=files, check=check)
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    part = path.with_name(f".{path.name}.part")
-    try:
-        part.write_text(text, encoding="utf-8")
-        os.replace(part, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err}") from err
-    finally:
-        if part.exists():
-            part.unlink()
 
 
 def _swap_into_place(tmp: Path, out_dir: Path) -> None:

@@ -23,7 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import DesignError
-from ..geometry.gears import flexspline_tooth_segments, neutral_offset
+from ..geometry.gears import deformed_root_land_points, flexspline_tooth_segments
 from ..geometry.outline import Segment
 from ..solution import Solution
 from ..tolerances import TOLERANCES
@@ -162,28 +162,9 @@ class Assembly:
         return n + n % 2          # even: the wall's samples come in pairs half a turn apart
 
     def _root_lands(self, theta, phi, Ca, Cb) -> np.ndarray:
-        """Every deformed root land at once (the arithmetic of gears._deformed_root_land, vectorised)."""
-        kin, offset = self.kin, self.fs.tooth.y_root
-        phi_a = phi.copy()
-        phi_b = np.roll(phi, -1)
-        phi_b = np.where(phi_b < phi_a, phi_b + 2.0 * np.pi, phi_b)
-        ends = []
-        for C, guess in ((Ca, phi_a), (Cb, phi_b)):
-            p = guess.copy()
-            for _ in range(6):
-                P, T = neutral_offset(kin, theta, offset, p)
-                rho = kin.curve.radius(p, order=0)[0]
-                p = p + np.einsum("ij,ij->i", C - P, T) / rho
-            ends.append(p)
-        m = self.land_samples
-        u = np.linspace(0.0, 1.0, m)
-        ph = ends[0][:, None] + u[None, :] * (ends[1] - ends[0])[:, None]
-        P, _ = neutral_offset(kin, theta, offset, ph.ravel())
-        P = P.reshape(len(phi), m, 2)
-        ea = Ca - P[:, 0]
-        eb = Cb - P[:, -1]
-        pts = P + (1.0 - u)[None, :, None] * ea[:, None, :] + u[None, :, None] * eb[:, None, :]
-        pts[:, 0], pts[:, -1] = Ca, Cb
+        """Every deformed root land at once (the solver's own construction, points only)."""
+        pts, _ = deformed_root_land_points(self.kin, theta, self.fs.tooth.y_root, phi, np.roll(phi, -1),
+                                           Ca, Cb, self.land_samples, tangents=False)
         return pts
 
     # -------------------------------------------------------------- circular spline

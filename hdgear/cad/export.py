@@ -23,7 +23,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -44,8 +43,9 @@ from OCP.TopLoc import TopLoc_Location
 from OCP.XCAFApp import XCAFApp_Application
 from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
 
+from ..fileio import atomic_write
 from ..errors import KernelError, OutputError
-from .parts import Part, build_parts
+from .parts import Part
 from .profile import Profile
 
 __all__ = ["export_all", "write_step", "write_assembly_step", "write_stl", "write_dxf", "write_csv",
@@ -62,21 +62,7 @@ Progress = Callable[[str, int, int], None] | None
 
 
 # ------------------------------------------------------------------------- atomic
-def _atomic(path: Path, write: Callable[[Path], None]) -> Path:
-    """Write through ``write(tmp)`` to a hidden temporary beside ``path``, then move it into place."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-    try:
-        write(tmp)
-        if not tmp.is_file() or tmp.stat().st_size == 0:
-            raise OutputError(f"writing {path.name} produced no data")
-        os.replace(tmp, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err}") from err
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+_atomic = atomic_write
 
 
 # --------------------------------------------------------------------------- STEP

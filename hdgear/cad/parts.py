@@ -21,17 +21,13 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
-from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
-from OCP.gp import gp_Vec
 from OCP.TopAbs import TopAbs_FACE
 from OCP.TopoDS import TopoDS_Shape
 
 from ..errors import KernelError
 from . import exact
 from .profile import Profile, circular_spline_profile, flexspline_profile, wave_generator_profile
-from .topo import Loop, Prism, ShellBuilder, check_solid, count, make_wire, planar_face, reverse_loop
+from .topo import Loop, Prism, ShellBuilder, check_solid, count, planar_face, reverse_loop
 from .wires import circle_edge, line_edge, profile_edges, vertex
 
 __all__ = ["Part", "circular_spline_solid", "flexspline_solid", "wave_generator_solid", "build_parts"]
@@ -194,7 +190,7 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     r_o = r_i + v["wall"]                      # the cup wall's outer radius, also the split circle
     per = 6                                     # 5 tooth pieces from the left root corner, root land
     cup = d.flexspline.type == "cup"
-    L, t, h = v["cup_length"], v["diaphragm_thickness"], v["hub_length"]
+    L, t = v["cup_length"], v["diaphragm_thickness"]
 
     verts, edges = profile_edges(prof, 0.0)
     shell = ShellBuilder()

@@ -63,6 +63,6 @@ def run(args) -> int:
         print(line)
     print(f"region II counts curve 4 only outside the circular spline's tip circle "
           f"r = {dv.r_add_circ:.6f} mm")
-    print(f"circular-spline flank pieces (tip circle → root): "
+    print("circular-spline flank pieces (tip circle → root): "
           + ", ".join(p.kind + (str(p.curve) if p.kind == "envelope" else "") for p in sol.flank.pieces))
     return 0

@@ -13,7 +13,7 @@ from .outline import Outline, Segment, arc_segment, mirror_s2, place
 from .tooth import DoubleArcTooth
 
 __all__ = ["circular_spline_outline", "flexspline_tooth_segments", "flexspline_outline",
-           "tooth_frames", "neutral_offset"]
+           "tooth_frames", "neutral_offset", "deformed_root_land_points"]
 
 
 # ------------------------------------------------------------------ circular spline
@@ -165,9 +165,23 @@ def _undeformed_root_lands(Ca: np.ndarray, Cb: np.ndarray) -> list[Segment]:
     return out
 
 
-def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Segment]:
-    """Root lands between the rigid teeth: the neutral curve offset by d/2, blended onto the
-    root corners C of the two teeth it joins (vectorised over every land of the ring)."""
+def deformed_root_land_points(kin, theta, offset, phi_a, phi_b, Ca, Cb, n, tangents=True):
+    """Root lands between the rigid teeth, all at once: the neutral curve offset by d/2,
+    blended over each land onto the root corners C of the two teeth it joins.
+
+    Parameters
+    ----------
+    phi_a, phi_b : ndarray, shape (Z,)
+        Polar angles of the teeth on either side of each land.
+    Ca, Cb : ndarray, shape (Z, 2)
+        The right root corner of the first tooth, the left one of the next.
+    n : int
+        Points per land.
+
+    Returns
+    -------
+    points : ndarray, shape (Z, n, 2); tangents : same shape (unit), or None.
+    """
     phi_b = np.where(phi_b < phi_a, phi_b + 2.0 * np.pi, phi_b)
     # neutral-curve angles whose offset points are nearest the two root corners
     ends = []
@@ -185,10 +199,17 @@ def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Se
     P = P.reshape(*phi.shape, 2)
     ea, eb = Ca - P[:, 0], Cb - P[:, -1]
     pts = P + (1.0 - u)[None, :, None] * ea[:, None, :] + u[None, :, None] * eb[:, None, :]
+    pts[:, 0], pts[:, -1] = Ca, Cb
+    if not tangents:
+        return pts, None
     h = 1e-6
     Pp = neutral_offset(kin, theta, offset, (phi + h * span[:, None]).ravel())[0].reshape(P.shape)
     Pm = neutral_offset(kin, theta, offset, (phi - h * span[:, None]).ravel())[0].reshape(P.shape)
     d = (Pp - Pm) / (2 * h) + (eb - ea)[:, None, :]
     d /= np.linalg.norm(d, axis=2, keepdims=True)
-    pts[:, 0], pts[:, -1] = Ca, Cb
+    return pts, d
+
+
+def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Segment]:
+    pts, d = deformed_root_land_points(kin, theta, offset, phi_a, phi_b, Ca, Cb, n)
     return [Segment("curve", pts[i], d[i], "root-land", i) for i in range(len(Ca))]

@@ -93,7 +93,7 @@ class Segment:
     def area_term(self) -> float:
         """∫ (x dy − y dx)/2 along the segment (exact for arcs, trapezoid-exact for curves)."""
         if self.kind == "arc":
-            c, r, sw = self.center, self.radius, self.sweep
+            r, sw = self.radius, self.sweep
             p0, p1 = self.points[0], self.points[-1]
             # chord term plus the circular segment between chord and arc
             chord = 0.5 * (p0[0] * p1[1] - p1[0] * p0[1])

@@ -7,7 +7,6 @@ SVG, each through a temporary file renamed into place.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from ..analysis.assembly import Assembly
 from ..analysis.check import CheckResult
 from ..analysis.clearance import ClearanceEngine
 from ..analysis.trajectory import motion_trajectory
+from ..fileio import atomic_write
 from ..errors import HdgearError, OutputError
 from ..solution import Solution, solve
 
@@ -338,13 +338,5 @@ def _clearance_vs_theta(result: CheckResult) -> Figure:
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    part = path.with_name(f".{path.name}.part")
-    try:
-        fig.savefig(part, format=path.suffix[1:], dpi=150, bbox_inches="tight")
-        os.replace(part, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err}") from err
-    finally:
-        if part.exists():
-            part.unlink()
-    return path
+    fmt = path.suffix[1:]
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight"))

@@ -6,14 +6,13 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..analysis.check import TEETH_IN_MESH_RULE, CheckResult
-from ..errors import OutputError
+from ..fileio import atomic_text
 from ..solution import Solution
 from .figures import FIGURES, profile_gap_23, smaller_radii_variants
 
@@ -171,14 +170,4 @@ def _markdown(solution: Solution, result: CheckResult, data: dict, figures: list
 
 
 def _write(path: Path, text: str) -> Path:
-    part = path.with_name(f".{path.name}.part")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        part.write_text(text, encoding="utf-8")
-        os.replace(part, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err}") from err
-    finally:
-        if part.exists():
-            part.unlink()
-    return path
+    return atomic_text(path, text)

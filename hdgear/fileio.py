@@ -1,0 +1,40 @@
+"""Atomic file writes: every output goes to a hidden temporary beside its target first.
+
+A failed or interrupted write leaves no partial file and keeps whatever was there.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable
+
+from .errors import OutputError
+
+__all__ = ["atomic_write", "atomic_text"]
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+    """Write through ``write(tmp)`` to a hidden temporary beside ``path``, then move it into place.
+
+    Raises :class:`OutputError` when writing fails or produces an empty file.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(tmp)
+        if not tmp.is_file() or tmp.stat().st_size == 0:
+            raise OutputError(f"writing {path.name} produced no data")
+        os.replace(tmp, path)
+    except OSError as err:
+        raise OutputError(f"cannot write {path}: {err}") from err
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def atomic_text(path: Path, text: str) -> Path:
+    """Write UTF-8 text atomically."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
