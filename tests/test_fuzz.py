@@ -53,35 +53,39 @@ def mutate(rng: random.Random) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: (module, tooth-number step choices, ha*, hf*, rho_a/m, rho_f/m, delta deg, k, d/m, w0*·2/dz)
+BOUNDS = {
+    "valid": dict(m=(0.2, 1.2), z=(60, 241), dz=[2, 2, 2, 4], ha=(0.55, 0.8), hf=(0.8, 1.0), rho_a=(1.3, 1.8),
+                  rho_f=(1.4, 1.9), delta=(3.0, 9.0), k=(1.1, 1.8), d=(0.8, 1.3), w0=(0.95, 1.1)),
+    "wide": dict(m=(0.1, 2.0), z=(40, 401), dz=[2, 2, 4, 6], ha=(0.4, 1.0), hf=(0.6, 1.3), rho_a=(0.9, 3.0),
+                 rho_f=(0.9, 3.5), delta=(0.5, 15.0), k=(0.7, 3.0), d=(0.3, 3.0), w0=(0.7, 1.6)),
+}
+
+
+def _drawn_design(rng: random.Random, kind: str):
+    b = BOUNDS[kind]
+    u = lambda key: rng.uniform(*b[key])  # noqa: E731
+    m = u("m")
+    z = rng.randrange(b["z"][0], b["z"][1], 2)
+    dz = rng.choice(b["dz"])
+    return default_design().with_changes(
+        name=f"{kind}{rng.randrange(10**6)}",
+        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
+        tooth={"ha_coef": u("ha"), "hf_coef": u("hf"), "rho_a": m * u("rho_a"), "rho_f": m * u("rho_f"),
+               "delta_deg": u("delta"), "k": u("k")},
+        flexspline={"d": m * u("d")},
+        wave={"w0_coef": u("w0") * dz / 2},
+    )
+
+
 def random_valid_design(rng: random.Random):
     """Parameters drawn within named engineering bounds (most solve; some are refused)."""
-    m = rng.uniform(0.2, 1.2)
-    z = rng.randrange(60, 241, 2)
-    dz = rng.choice([2, 2, 2, 4])
-    return default_design().with_changes(
-        name=f"fuzz{rng.randrange(10**6)}",
-        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
-        tooth={"ha_coef": rng.uniform(0.55, 0.8), "hf_coef": rng.uniform(0.8, 1.0),
-               "rho_a": m * rng.uniform(1.3, 1.8), "rho_f": m * rng.uniform(1.4, 1.9),
-               "delta_deg": rng.uniform(3.0, 9.0), "k": rng.uniform(1.1, 1.8)},
-        flexspline={"d": m * rng.uniform(0.8, 1.3)},
-        wave={"w0_coef": rng.uniform(0.95, 1.1) * dz / 2},
-    )
+    return _drawn_design(rng, "valid")
 
 
 def wide_design(rng: random.Random):
     """Wider bounds than ``random_valid_design``: many are refused, the rest must solve."""
-    m = rng.uniform(0.1, 2.0)
-    z = rng.randrange(40, 401, 2)
-    dz = rng.choice([2, 2, 4, 6])
-    return default_design().with_changes(
-        name=f"wide{rng.randrange(10**6)}",
-        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
-        tooth={"ha_coef": rng.uniform(0.4, 1.0), "hf_coef": rng.uniform(0.6, 1.3),
-               "rho_a": m * rng.uniform(0.9, 3.0), "rho_f": m * rng.uniform(0.9, 3.5),
-               "delta_deg": rng.uniform(0.5, 15.0), "k": rng.uniform(0.7, 3.0)},
-        flexspline={"d": m * rng.uniform(0.3, 3.0)},
-        wave={"w0_coef": rng.uniform(0.7, 1.6) * dz / 2})
+    return _drawn_design(rng, "wide")
 
 
 def _library_case(text: str, tmp: Path):

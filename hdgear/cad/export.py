@@ -306,7 +306,7 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     def rows():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
             for k, seg in enumerate(outline.segments):
-                pts = seg.points if seg.kind == "curve" else _arc_points(seg, max_chord)
+                pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
                 for x, y in pts[:-1]:
                     yield outline.name, k, seg.tooth, seg.label, x, y
         d = solution.design
@@ -323,16 +323,6 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
             for part, k, tooth, label, x, y in rows():
                 w.writerow([part, k, tooth, label, f"{x:.9f}", f"{y:.9f}"])
     return _atomic(path, write)
-
-
-def _arc_points(seg, max_chord: float) -> np.ndarray:
-    sw = seg.sweep
-    n = max(3, int(math.ceil(abs(sw) * seg.radius / max_chord)) + 1)
-    a0 = math.atan2(*(seg.points[0] - seg.center)[::-1])
-    a = a0 + np.linspace(0.0, sw, n)
-    p = seg.center + seg.radius * np.stack([np.cos(a), np.sin(a)], -1)
-    p[0], p[-1] = seg.points[0], seg.points[-1]
-    return p
 
 
 # ---------------------------------------------------------------------- all files

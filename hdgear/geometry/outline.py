@@ -90,6 +90,16 @@ class Segment:
             d01 = d01 - np.sign(d01) * 2 * np.pi
         return float(d01)
 
+    def arc_points(self, max_chord: float) -> np.ndarray:
+        """An arc's points on its exact circle, chords at most ``max_chord``; ends kept exactly."""
+        sw = self.sweep
+        n = max(3, int(np.ceil(abs(sw) * self.radius / max_chord)) + 1)
+        a0 = np.arctan2(*(self.points[0] - self.center)[::-1])
+        t = a0 + np.linspace(0.0, sw, n)
+        pts = self.center + self.radius * np.stack([np.cos(t), np.sin(t)], -1)
+        pts[0], pts[-1] = self.points[0], self.points[-1]
+        return pts
+
     def area_term(self) -> float:
         """∫ (x dy − y dx)/2 along the segment (exact for arcs, trapezoid-exact for curves)."""
         if self.kind == "arc":
@@ -144,16 +154,7 @@ class Outline:
         """A closed polygon (first point not repeated) with arcs subdivided to ``max_chord``."""
         parts = []
         for s in self.segments:
-            if s.kind == "arc":
-                sw = s.sweep
-                n = max(3, int(np.ceil(abs(sw) * s.radius / max_chord)) + 1)
-                a0 = np.arctan2(*(s.points[0] - s.center)[::-1])
-                t = a0 + np.linspace(0.0, sw, n)
-                pts = s.center + s.radius * np.stack([np.cos(t), np.sin(t)], -1)
-                pts[0], pts[-1] = s.points[0], s.points[-1]
-                parts.append(pts[:-1])
-            else:
-                parts.append(s.points[:-1])
+            parts.append((s.arc_points(max_chord) if s.kind == "arc" else s.points)[:-1])
         return np.concatenate(parts)
 
     def area(self) -> float:
