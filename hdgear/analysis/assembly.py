@@ -46,13 +46,7 @@ def mesh_period(z_circ: int) -> float:
 
 def _densify_arc(seg: Segment, sag: float) -> np.ndarray:
     """Points of an arc segment, first to last, chords no longer than the sag allows."""
-    sw = seg.sweep
-    n = max(2, int(np.ceil(abs(sw) * seg.radius / chord_for_sag(seg.radius, sag)))) + 1
-    a0 = np.arctan2(*(seg.points[0] - seg.center)[::-1])
-    t = a0 + np.linspace(0.0, sw, n)
-    pts = seg.center + seg.radius * np.stack([np.cos(t), np.sin(t)], -1)
-    pts[0], pts[-1] = seg.points[0], seg.points[-1]
-    return pts
+    return seg.arc_points(chord_for_sag(seg.radius, sag))
 
 
 @dataclass(frozen=True)
