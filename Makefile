@@ -3,7 +3,7 @@ VENV   ?= .venv
 PYTHON ?= python3
 PY      = $(VENV)/bin/python
 
-.PHONY: demo test test-e2e test-all test-slow bench install clean
+.PHONY: demo test test-e2e test-all test-slow test-sweep bench install clean
 
 $(VENV)/.installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,10 @@ test-all: $(VENV)/.installed
 
 test-slow: $(VENV)/.installed
 	$(PY) -m pytest -m slow
+
+# issue 14's 500-design sweep alone: check, build and re-read every file, two designs at a time
+test-sweep: $(VENV)/.installed
+	$(PY) -m pytest -m slow -n 2 tests/test_sweep_builds.py
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/bench_solve.py

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from build_files import dxf_closed, step_solids, stl_watertight
 
 from hdgear.design import default_design, load_design
 
@@ -60,40 +61,19 @@ def test_folder_holds_every_file(default_build):
 def test_step_files_reimport_as_valid_solids(default_build):
     folder, _ = default_build
     import cadquery as cq
-    for part in ("flexspline", "circular_spline", "wave_generator"):
-        shape = cq.importers.importStep(str(folder / f"{part}.step")).val()
-        assert shape.isValid(), part
-        assert len(shape.Solids()) == 1, part
-        assert shape.Volume() > 0
+    step_solids(folder)
     asm = cq.importers.importStep(str(folder / "assembly.step"))
     assert len(asm.solids().vals()) >= 3
 
 
 @e2e
 def test_stl_files_are_watertight(default_build):
-    folder, _ = default_build
-    import trimesh
-    for part in ("flexspline", "circular_spline", "wave_generator"):
-        mesh = trimesh.load_mesh(folder / f"{part}.stl")
-        assert mesh.is_watertight and mesh.is_volume, part
+    stl_watertight(default_build[0])
 
 
 @e2e
 def test_dxf_outlines_are_closed(default_build):
-    folder, _ = default_build
-    import ezdxf
-    from ezdxf import path as ezpath
-    for part in ("circular_spline", "flexspline", "wave_generator"):
-        doc = ezdxf.readfile(folder / f"{part}.dxf")
-        paths = [ezpath.make_path(e) for e in doc.modelspace()]
-        assert paths, part
-        # closed loops whatever the direction an ARC is stored in (DXF arcs run counter-clockwise):
-        # every end point is shared by exactly two entities
-        import numpy as np
-        from scipy.spatial import cKDTree
-        pts = np.array([(q.x, q.y) for p in paths if len(p) or p.start != p.end for q in (p.start, p.end)])
-        counts = np.array([len(n) for n in cKDTree(pts).query_ball_point(pts, 1e-6)])
-        assert (counts == 2).all(), (part, int((counts != 2).sum()))
+    dxf_closed(default_build[0])
 
 
 @e2e

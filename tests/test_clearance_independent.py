@@ -41,6 +41,7 @@ from hdgear.analysis.clearance import ClearanceEngine
 from hdgear.design import default_design
 from hdgear.errors import HdgearError
 from hdgear.solution import solve
+from random_designs import random_design
 
 TOL = 1e-3          # mm: 1 µm, what every tooth must agree to
 
@@ -48,22 +49,6 @@ TOL = 1e-3          # mm: 1 µm, what every tooth must agree to
 ISSUE14 = dict(gear=dict(module=1.3801, z_flex=262, z_circ=264),
                tooth=dict(ha_coef=0.815, hf_coef=0.962, rho_a=2.3472, rho_f=2.0475, delta_deg=3.37, k=1.881),
                flexspline=dict(d=1.3646), wave=dict(w0_coef=1.231))
-
-
-def random_design(rng: random.Random):
-    """A design over module 0.2-1.5 mm, 60-300 teeth, Zc = Zr + 2 or + 4 (arcs and deformation scaled by m)."""
-    m = rng.uniform(0.2, 1.5)
-    z = rng.randrange(60, 301, 2)
-    dz = rng.choice([2, 4])
-    return default_design().with_changes(
-        name=f"random{rng.randrange(10 ** 6)}",
-        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
-        tooth={"ha_coef": round(rng.uniform(0.6, 0.85), 3), "hf_coef": round(rng.uniform(0.85, 1.0), 3),
-               "rho_a": round(m * rng.uniform(1.3, 1.9), 4), "rho_f": round(m * rng.uniform(1.3, 1.95), 4),
-               "delta_deg": round(rng.uniform(3.0, 10.0), 2), "k": round(rng.uniform(1.1, 1.9), 3)},
-        flexspline={"d": round(m * rng.uniform(0.8, 1.3), 4)},
-        wave={"w0_coef": round(rng.uniform(0.8, 1.25) * dz / 2, 3)},
-    )
 
 
 def solved_random(seed: int):
@@ -361,6 +346,7 @@ def test_default_design_every_tooth(solution):
     assert_agrees(rep)
 
 
+@pytest.mark.full    # 264 teeth; the fast suite runs the default and random designs
 def test_issue14_design_every_tooth(issue14_solution):
     """The engine said -2650 µm on the flank facing away from contact (teeth 125-138 and 259-5 at
     θ = 0.8949°): the concave arc's sector of the other flank reaches through the tooth, past the
@@ -374,7 +360,7 @@ def test_issue14_design_every_tooth(issue14_solution):
     assert c.minimum.min() > -1e-4
 
 
-@pytest.mark.parametrize("seed", [4, 7, 31])
+@pytest.mark.parametrize("seed", [4, pytest.param(7, marks=pytest.mark.full), 31])
 def test_random_designs_every_tooth(seed):
     sol = solved_random(seed)
     rep = compare(sol, thetas=(0.0,), backlash_teeth=20)

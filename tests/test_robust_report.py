@@ -26,6 +26,7 @@ from hdgear.errors import HdgearError
 from hdgear.report import figures as F
 from hdgear.report.report import _csv, _markdown, report_data, write_report
 from hdgear.solution import solve
+from random_designs import random_design
 
 #: issue 14's failing design: profiles 2 and 3 share no radius (the gap was NaN)
 NO_SHARED_RADIUS = dict(gear=dict(module=1.0709, z_flex=260, z_circ=262),
@@ -126,6 +127,7 @@ def test_figures_render_with_their_notes(case, tmp_path):
     assert (tmp_path / f"{name}__smaller_radii.png").stat().st_size > 10_000
 
 
+@pytest.mark.full    # every figure at full size: test_analysis_report draws them for the paper's design
 def test_whole_report_and_every_figure_on_issue14_design(tmp_path):
     sol = solve(_design("issue14a", NO_SHARED_RADIUS))
     result = run_check(sol, angles=2, with_3d=False)
@@ -145,22 +147,6 @@ def test_the_paper_design_keeps_its_numbers(solution):
 
 
 # ---------------------------------------------------------------------------- random designs
-def random_design(rng: random.Random):
-    """Issue 14's adversarial range: module 0.2-1.5 mm, 60-300 teeth, Zc = Zr + 2 or + 4."""
-    m = rng.uniform(0.2, 1.5)
-    z = rng.randrange(60, 301, 2)
-    dz = rng.choice([2, 4])
-    return default_design().with_changes(
-        name=f"random{rng.randrange(10 ** 6)}",
-        gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
-        tooth={"ha_coef": round(rng.uniform(0.6, 0.85), 3), "hf_coef": round(rng.uniform(0.85, 1.0), 3),
-               "rho_a": round(m * rng.uniform(1.3, 1.9), 4), "rho_f": round(m * rng.uniform(1.3, 1.95), 4),
-               "delta_deg": round(rng.uniform(3.0, 10.0), 2), "k": round(rng.uniform(1.1, 1.9), 3)},
-        flexspline={"d": round(m * rng.uniform(0.8, 1.3), 4)},
-        wave={"w0_coef": round(rng.uniform(0.8, 1.25) * dz / 2, 3)},
-    )
-
-
 def _every_quantity(seed: int, figures: bool):
     try:
         sol = solve(random_design(random.Random(seed)))
