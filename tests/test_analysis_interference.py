@@ -75,16 +75,17 @@ SWEEP = [
     ("second", "second", None, False),
     # a smaller deformation is not safe either: the tooth leaving mesh near φ = 58° catches the
     # circular spline's tooth tip (6.5 µm at w0* = 1.00, 1.7 µm at 1.02: close to the tolerance)
-    ("w0 1.00 against paper", {"wave": {"w0_coef": 1.00}}, "paper", True),
+    pytest.param("w0 1.00 against paper", {"wave": {"w0_coef": 1.00}}, "paper", True, marks=pytest.mark.full),
     ("w0 1.02 against paper", {"wave": {"w0_coef": 1.02}}, "paper", True),
-    ("w0 1.06 against paper", {"wave": {"w0_coef": 1.06}}, "paper", True),
+    pytest.param("w0 1.06 against paper", {"wave": {"w0_coef": 1.06}}, "paper", True, marks=pytest.mark.full),
     ("small arcs", {"tooth": {"rho_a": 0.55, "rho_f": 0.59}}, None, False),
     ("c1 -0.01", {"circular_spline": {"addendum_clearance": -0.01}}, None, True),
-    ("c2 -0.01", {"circular_spline": {"dedendum_clearance": -0.01}}, None, True),
+    pytest.param("c2 -0.01", {"circular_spline": {"dedendum_clearance": -0.01}}, None, True, marks=pytest.mark.full),
 ]
 
 
-@pytest.mark.parametrize("name,changes,against,broken", SWEEP, ids=[s[0] for s in SWEEP])
+@pytest.mark.parametrize("name,changes,against,broken", SWEEP,
+                         ids=[(s.values if hasattr(s, "values") else s)[0] for s in SWEEP])
 def test_2d_and_3d_verdicts_agree_on_a_sweep(name, changes, against, broken, solution, second_solution):
     if changes == "second":
         sol = second_solution

@@ -21,7 +21,8 @@ def _swept(solution, phis):
     return polys
 
 
-@pytest.fixture(scope="module", params=["default", "second"])
+# the second design and two of the random ones are the full tier's (make test-all): the fast suite keeps one of each
+@pytest.fixture(scope="module", params=["default", pytest.param("second", marks=pytest.mark.full)])
 def case(request, solution, second_solution):
     sol = solution if request.param == "default" else second_solution
     bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
@@ -149,7 +150,7 @@ def _random_solution(seed):
     return solve(random_valid_design(random.Random(seed)))
 
 
-@pytest.mark.parametrize("seed", [4, 9, 16])   # one each of the flank topologies seen in sweeps
+@pytest.mark.parametrize("seed", [4, pytest.param(9, marks=pytest.mark.full), pytest.param(16, marks=pytest.mark.full)])   # one each of the flank topologies seen in sweeps
 def test_random_designs_contain_and_touch_the_swept_tooth(seed):
     worst, tight = _containment_and_tightness(_random_solution(seed))
     assert worst < UM and tight < UM
@@ -167,7 +168,7 @@ def test_random_designs_contain_and_touch_the_swept_tooth_sweep(seed):
     assert worst < UM and tight < UM
 
 
-@pytest.mark.parametrize("change", [{"rho_f": 1.2}, {"k": 1.8}])
+@pytest.mark.parametrize("change", [{"rho_f": 1.2}, pytest.param({"k": 1.8}, marks=pytest.mark.full)])
 def test_nanometre_structure_next_to_b_is_resolved(change):
     """Designs whose curves 1-4 meet within a micrometre of B (found by review): the flank
     routes through the fold's other branch or bridges < 0.1 µm, and still contains the tooth."""

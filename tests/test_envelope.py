@@ -63,7 +63,8 @@ def _independent_roots(env, s):
     return np.array([brentq(f, grid[i], grid[i + 1], xtol=1e-14) for i in idx])
 
 
-@pytest.mark.parametrize("frac", [0.0, 0.2, 0.4, 0.6, 0.9, 1.0])
+@pytest.mark.parametrize("frac", [0.0, pytest.param(0.2, marks=pytest.mark.full), pytest.param(0.4, marks=pytest.mark.full),
+                                  0.6, pytest.param(0.9, marks=pytest.mark.full), 1.0])
 def test_roots_agree_with_an_independent_scan(solution, frac):
     t = solution.tooth
     s = frac * t.l2 if frac < 1 else t.l2
