@@ -4,7 +4,10 @@ The same designs (a seeded Sobol sample of the default design's neighbourhood, 2
 angles) are evaluated three ways, warm (imports and cluster start-up are reported apart):
 
 * a plain loop in this process (``hdgear.study.evaluate.evaluate`` one after the other);
-* a LocalCluster of 1 worker process, then of 2 (``hdgear.study.runner.dispatch``, as ``hdgear study``).
+* a LocalCluster of 1 worker process, then of 2 (``hdgear.study.runner.dispatch``, as ``hdgear study``);
+* the machine's ceiling without Dask: two plain loops at once in two processes, half the designs each
+  (warm, one BLAS thread each). On a shared 2-vCPU machine two busy processes do not each run at the
+  speed of one: the 2-worker / 1-worker ratio is judged against this pair's ratio, not against 2.
 
 It prints designs per second for each, the 2-worker / 1-worker ratio, and the overhead of the Dask path
 per design against the plain loop, in wall time and in CPU time (the workers' and this process's, which
@@ -71,6 +74,32 @@ def _dask(study, samples, workers: int):
     return started, wall, cpu, rows
 
 
+def _half(args):
+    """One of the two plain loops of the ceiling run: warm up, wait for the common start, loop."""
+    study_n, angles, part, start = args
+    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[k] = "1"
+    from hdgear.study.evaluate import evaluate, task_for
+    study = _study(study_n, angles)
+    samples = [s for s in study.samples() if not s.refused]
+    evaluate(task_for(samples[0], study))
+    while time.time() < start:
+        time.sleep(0.01)
+    c = time.process_time()
+    for s in samples[part::2]:
+        evaluate(task_for(s, study))
+    return time.time(), time.process_time() - c
+
+
+def _pair(n: int, angles: int, start_in: float = 20.0):
+    """Wall and CPU time of the two plain loops run at once (the hardware's 2-process ceiling)."""
+    import multiprocessing as mp
+    start = time.time() + start_in
+    with mp.get_context("spawn").Pool(2) as pool:
+        out = pool.map(_half, [(n, angles, 0, start), (n, angles, 1, start)])
+    return max(t for t, _ in out) - start, sum(c for _, c in out)
+
+
 def _key(rows):
     return {r["key"]: (r["engaged_teeth"], r["max_penetration_mm"], r["profile_gap_23_mm"]) for r in rows}
 
@@ -89,7 +118,8 @@ def main() -> None:
     evaluate(task_for(samples[0], study))                    # imports and caches warm in this process
     t_import = time.perf_counter() - t0
     load0 = os.getloadavg()[0]
-    res = {k: [] for k in ("loop_w", "loop_c", "d1_s", "d1_w", "d1_c", "d2_s", "d2_w", "d2_c")}
+    res = {k: [] for k in ("loop_w", "loop_c", "d1_s", "d1_w", "d1_c", "d2_s", "d2_w", "d2_c", "p_w", "p_c",
+                           "ratio", "ceiling")}
     for r in range(args.repeat):
         w, c, rows = _loop(study, samples)
         res["loop_w"].append(w)
@@ -100,8 +130,14 @@ def main() -> None:
             res[f"d{n}_w"].append(w)
             res[f"d{n}_c"].append(c)
             assert _key(rows_n) == _key(rows), "the Dask path gave other results"
+        w, c = _pair(args.designs, args.angles)
+        res["p_w"].append(w)
+        res["p_c"].append(c)
+        res["ratio"].append(res["d1_w"][-1] / res["d2_w"][-1])
+        res["ceiling"].append(res["loop_w"][-1] / w)
         print(f"  run {r + 1}: loop {res['loop_w'][-1]:.1f} s, 1 worker {res['d1_w'][-1]:.1f} s, "
-              f"2 workers {res['d2_w'][-1]:.1f} s (load {os.getloadavg()[0]:.2f})", flush=True)
+              f"2 workers {res['d2_w'][-1]:.1f} s, two plain loops at once {w:.1f} s "
+              f"(load {os.getloadavg()[0]:.2f})", flush=True)
     load1 = os.getloadavg()[0]
     m = {k: statistics.median(v) for k, v in res.items()}
     n = len(samples)
@@ -115,8 +151,15 @@ def main() -> None:
     for k in (1, 2):
         print(f"{f'Dask LocalCluster, {k} worker' + ('s' if k > 1 else ''):<30} {m[f'd{k}_w']:8.2f} "
               f"{n / m[f'd{k}_w']:10.3f} {m[f'd{k}_w'] / n:14.3f} {m[f'd{k}_c'] / n:13.3f} {m[f'd{k}_s']:11.2f}")
+    print(f"{'two plain loops at once':<30} {m['p_w']:8.2f} {n / m['p_w']:10.3f} {m['p_w'] / n:14.3f} "
+          f"{m['p_c'] / n:13.3f} {'—':>11}")
     print()
-    print(f"2 workers / 1 worker, designs per second:   {m['d1_w'] / m['d2_w']:.2f}x  (goal ≥ 1.8x)")
+    print(f"2 workers / 1 worker, designs per second:   {m['d1_w'] / m['d2_w']:.2f}x  (goal ≥ 1.8x); "
+          f"per run: {', '.join(f'{x:.2f}' for x in res['ratio'])}, median {m['ratio']:.2f}x")
+    print(f"the machine's ceiling, two plain loops at once against one: {m['ceiling']:.2f}x; "
+          f"per run: {', '.join(f'{x:.2f}' for x in res['ceiling'])}")
+    print(f"Dask's 2-worker scaling as a share of that ceiling: {m['ratio'] / m['ceiling'] * 100:.0f} %; "
+          f"Dask's 2 workers against two plain loops at once: wall {(m['d2_w'] - m['p_w']) / m['p_w'] * 100:+.1f} %")
     print(f"Dask (1 worker) against the plain loop:     wall {(m['d1_w'] - m['loop_w']) / m['loop_w'] * 100:+.1f} %, "
           f"CPU {(m['d1_c'] - m['loop_c']) / m['loop_c'] * 100:+.1f} % per design  (goal < 5 %)")
     print(f"Dask (2 workers) against the plain loop:    CPU {(m['d2_c'] - m['loop_c']) / m['loop_c'] * 100:+.1f} % "
