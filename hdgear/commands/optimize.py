@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .study import add_run_arguments, check_workers
+
 HELP = "search a study's parameters for the best designs (optuna on Dask; Pareto front, best design files)"
 DESCRIPTION = (
     "Search the [parameters] of STUDY.toml for the designs that best meet its [optimize] objectives "
@@ -13,19 +15,11 @@ DESCRIPTION = (
 
 
 def add_arguments(p) -> None:
-    p.add_argument("study", metavar="STUDY.toml", help="study file with [parameters] and [optimize]")
-    p.add_argument("-o", "--output", metavar="DIR",
-                   help="results folder (default: outputs/studies/<study name>-optimize)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--scheduler", metavar="ADDRESS",
-                   help="a running Dask scheduler: tcp://host:8786, or a scheduler file (JSON)")
-    g.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes of the local cluster (default: one per core)")
-    p.add_argument("--trials", type=int, metavar="N", help="trials in all (default: the study's optimize.trials)")
-    p.add_argument("--force", action="store_true",
-                   help="write into a folder that holds other files (they are left alone)")
-    p.add_argument("--no-figures", dest="figures", action="store_false", help="skip the figures")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines, only the summary")
+    def trials(p):
+        p.add_argument("--trials", type=int, metavar="N",
+                       help="trials in all (default: the study's optimize.trials)")
+    add_run_arguments(p, "study file with [parameters] and [optimize]",
+                      "results folder (default: outputs/studies/<study name>-optimize)", extra=trials)
 
 
 def run(args) -> int:
@@ -35,8 +29,7 @@ def run(args) -> int:
     from . import out
 
     study = load_study(args.study)
-    if args.workers is not None and not 1 <= args.workers <= 1024:
-        raise DesignError("--workers", args.workers, "must lie in [1, 1024]")
+    check_workers(args)
     if args.trials is not None and not 1 <= args.trials <= 100_000:
         raise DesignError("--trials", args.trials, "must lie in [1, 100000]")
     require("optuna", "dask", "distributed", "pyarrow", command="optimize")
