@@ -11,7 +11,7 @@ from typing import Callable
 
 from .errors import OutputError
 
-__all__ = ["atomic_write", "atomic_text"]
+__all__ = ["atomic_write", "atomic_text", "write_user_file"]
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
@@ -52,3 +52,33 @@ def _space_note(folder: Path) -> str:
 def atomic_text(path: Path, text: str) -> Path:
     """Write UTF-8 text atomically."""
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_user_file(path: Path, text: str, check: Callable[[Path], None] | None = None) -> Path:
+    """Write a file the user asked for and will edit (``hdgear init``'s design and study files).
+
+    The text goes to a hidden temporary beside ``path`` (``tempfile.mkstemp``), gets the permissions the
+    umask gives a new file (mkstemp makes it 0600), is checked with ``check(tmp)`` (what is written must
+    load back; it raises to refuse), and only then replaces ``path``. Raises :class:`OutputError` when it
+    cannot be written; the temporary never stays behind.
+    """
+    import tempfile
+
+    path = Path(path)
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        if check is not None:
+            check(Path(tmp))
+        os.replace(tmp, path)
+    except OSError as err:
+        raise OutputError(f"cannot write {path}: {err.strerror or err}") from err
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return path

@@ -69,3 +69,22 @@ def test_init_from_another_design_shows_that_designs_derived_values(tmp_path):
     for key, value in other.resolved_values()["flexspline"].items():
         if getattr(other.flexspline, key) is None:                   # derived: shown commented out
             assert f"# {key} = {value:.10g}".rstrip("0").rstrip(".") in text or f"# {key} = {value}" in text, key
+
+
+def test_a_design_and_a_study_file_are_written_alike(tmp_path):
+    """Both follow the umask (not mkstemp's 0600), leave no temporary behind, and a file that cannot be
+    written is exit 5, named (one writer for both: hdgear.fileio.write_user_file)."""
+    import os
+    old = os.umask(0o027)
+    try:
+        assert run("init", "d", cwd=tmp_path).returncode == 0
+        assert run("init", "s", "--study", cwd=tmp_path).returncode == 0
+    finally:
+        os.umask(old)
+    for name in ("d.toml", "s.toml"):
+        assert ((tmp_path / name).stat().st_mode & 0o777) == 0o640, name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml", "s.toml"]
+    for extra in ((), ("--study",)):                     # a folder that is not there cannot be written in
+        out = run("init", "x", "-o", str(tmp_path / "missing" / "x.toml"), *extra, cwd=tmp_path)
+        assert out.returncode == 5 and "cannot write" in out.stderr and "x.toml" in out.stderr, out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.toml", "s.toml"]

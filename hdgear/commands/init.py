@@ -21,12 +21,11 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    import os
-    import tempfile
     from pathlib import Path
 
     from ..design import load_design
-    from ..errors import DesignError, OutputError
+    from ..errors import DesignError
+    from ..fileio import write_user_file
     from ..template import design_template
     from . import out
 
@@ -47,20 +46,6 @@ def run(args) -> int:
         raise DesignError("output file", str(path), "exists already; use --force to overwrite it")
     origin = None if args.source is None else str(args.source)
     text = design_template(design, origin=origin)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)         # mkstemp makes 0600; a new file follows the umask
-        load_design(tmp)                      # what we write must load back as the same design
-        os.replace(tmp, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err.strerror or err}") from err
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
+    write_user_file(path, text, check=load_design)    # what we write must load back as the same design
     out(f"wrote {path}: edit it, then run `hdgear build {path}`")
     return 0

@@ -57,7 +57,7 @@ from typing import Any
 
 from .. import __version__
 from ..design import MAX_DESIGN_BYTES, Design, _check_name, _coerce, load_design, schema
-from ..errors import DesignError, HdgearError
+from ..errors import DesignError
 
 __all__ = ["METRICS", "TIME_COLUMNS", "STATUSES", "Parameter", "Objective", "Constraint", "Sample", "Study",
            "load_study", "study_from_dict", "design_key", "study_template", "MAX_DESIGNS"]
@@ -741,10 +741,9 @@ maps = ["profile_gap_23_mm"]             # metrics drawn as maps over a two-para
 def write_template(args) -> int:
     """``hdgear init --study``: write the commented study file (refusing to overwrite without --force)."""
     import os
-    import tempfile
 
-    from ..errors import OutputError
     from ..commands import out
+    from ..fileio import write_user_file
 
     name = args.name if args.name != "my-drive" else "my-study"
     if name.endswith(".toml"):
@@ -768,22 +767,6 @@ def write_template(args) -> int:
         except ValueError:
             base = str(src)
     text = study_template(stem, base)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        study_from_dict(tomllib.loads(text), path=path)   # what we write must load back
-        os.replace(tmp, path)
-    except OSError as err:
-        raise OutputError(f"cannot write {path}: {err.strerror or err}") from err
-    except HdgearError:
-        raise
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
+    write_user_file(path, text, check=lambda tmp: study_from_dict(tomllib.loads(text), path=path))  # loads back
     out(f"wrote {path}: edit it, then run `hdgear study {path}` (or `hdgear optimize {path}`)")
     return 0
