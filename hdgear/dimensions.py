@@ -32,7 +32,7 @@ from .errors import DesignError
 if TYPE_CHECKING:
     from .design import Design
 
-__all__ = ["resolve", "validate"]
+__all__ = ["placements", "resolve", "validate"]
 
 
 #: Default material density of every part, kg/m³ (steel; flexsplines are usually alloy steel).
@@ -143,3 +143,17 @@ def _bolts(section: str, t: dict, r_in: float, r_out: float, inner: str, outer: 
     spacing = 2.0 * r_c * math.sin(math.pi / t["bolt_count"])
     if spacing <= 2.0 * r_h + 0.2:
         raise DesignError(f"{section}.bolt_count", t["bolt_count"], "bolt holes overlap each other")
+
+
+def placements(solution) -> dict[str, tuple[float, float, float, float]]:
+    """Where each part sits in the assembly: (x, y, z, rotation about Z in rad).
+
+    The toothed mid-planes coincide at z = width_flexspline/2; the circular
+    spline's tooth space 0 and the wave generator's major axis are on +X; the
+    flexspline (undeformed, as manufactured) has tooth 0 on +X.
+    """
+    v = solution.design.resolved_values()
+    mid = 0.5 * v["flexspline"]["width"]
+    return {"flexspline": (0.0, 0.0, 0.0, 0.0),
+            "circular_spline": (0.0, 0.0, mid - 0.5 * v["circular_spline"]["width"], 0.0),
+            "wave_generator": (0.0, 0.0, mid - 0.5 * v["wave"]["width"], 0.0)}

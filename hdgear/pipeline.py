@@ -1,7 +1,9 @@
 """The main job: design file → checked, manufacturable files (``hdgear build``).
 
-validate → solve → analyse and check interference → solids and files →
-figures → report → resolved design copy. Before any of it, :func:`hdgear.outdir.plan_output`
+validate → solve → analyse and check interference → figures → solids and files →
+report → resolved design copy. The solids and their files are made in a child process started
+right after the solve (:mod:`hdgear.cad.worker`): they overlap the check and the figures, and an
+interrupt ends OCC's long calls at once. Before any of it, :func:`hdgear.outdir.plan_output`
 checks that the output folder may be written (the user's own files are never
 replaced; see :mod:`hdgear.outdir`); everything is written into a hidden
 temporary folder and moved into place only when complete, so a failed, refused
@@ -10,12 +12,14 @@ or interrupted build leaves the output folder as it was.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import __version__
 from .design import Design
+from .dimensions import placements
 from .fileio import atomic_text
 from .outdir import MANIFEST, plan_output
 from .progress import Progress
@@ -46,7 +50,8 @@ def default_output_dir(design: Design, root: str | Path = "outputs") -> Path:
 
 
 def build(design: Design, out_dir: str | Path | None = None, *, angles: int | None = None,
-          with_3d: bool = True, progress: Progress | None = None, force: bool = False) -> BuildResult:
+          with_3d: bool = True, progress: Progress | None = None, force: bool = False,
+          cad_process: bool = True) -> BuildResult:
     """Run the whole pipeline for ``design`` and write its folder.
 
     Parameters
@@ -61,6 +66,11 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
         Also run the manifold3d check (2D always runs).
     force : bool
         Write into a folder that holds files hdgear did not write, replacing only hdgear's.
+    cad_process : bool
+        Build the solids and write their files in a child process (:mod:`hdgear.cad.worker`),
+        started right after the solve so that it overlaps the check and the figures, and where
+        an interrupt ends OCC's long calls at once. False runs that stage here, after the check
+        (for a debugger or a profiler; Ctrl-C then waits for each OCC call to return).
 
     Raises
     ------
@@ -74,7 +84,7 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
     plan = plan_output(out_dir, force=force)
     t_all = time.perf_counter()
     try:
-        result = _run_stages(design, plan.tmp, angles, with_3d, progress)
+        result = _run_stages(design, plan.tmp, angles, with_3d, progress, cad_process)
         progress.start("move into place")
         plan.commit(design.name, __version__)
         progress.done(str(out_dir))
@@ -89,30 +99,42 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
                        kept=list(plan.foreign))
 
 
-def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress) -> BuildResult:
+def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
+                cad_process: bool = True) -> BuildResult:
     from .solution import solve
 
     progress.start("solve conjugate tooth")
     sol = solve(design)
     progress.done(f"{sum(b.s.size for b in sol.domain.branches)} envelope roots")
 
+    with contextlib.ExitStack() as stack:
+        if cad_process:                     # the solids are made while this process checks and draws
+            from .cad.worker import CadJob
+            cad = stack.enter_context(CadJob(sol, tmp))
+        return _after_solve(design, sol, tmp, angles, with_3d, progress, cad if cad_process else None)
+
+
+def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Progress, cad) -> BuildResult:
     from .analysis.check import run_check
     progress.start("mesh analysis and check")
     check = run_check(sol, angles=angles, with_3d=with_3d, progress=progress)
     progress.done("interference" if check.interference else "no interference")
 
-    from .cad.export import export_all, placements
-    from .mesh.formats import write_mesh_formats
-    progress.start("solids and files")
-    files = dict(export_all(sol, tmp, progress=progress))
-    stl = {key[:-len(".stl")]: path for key, path in files.items() if key.endswith(".stl")}
-    files.update(write_mesh_formats(stl, placements(sol), tmp))      # 3MF and GLB from those STLs
-    progress.done(f"{len(files)} files")
-
     from .report.figures import write_figures
     progress.start("figures")
     figures = list(write_figures(sol, check, tmp))
     progress.done(f"{len(figures)} files")
+
+    from .mesh.formats import write_mesh_formats
+    progress.start("solids and files")
+    if cad is not None:
+        files = cad.result(progress)
+    else:
+        from .cad.export import export_all
+        files = dict(export_all(sol, tmp, progress=progress))
+    stl = {key[:-len(".stl")]: path for key, path in files.items() if key.endswith(".stl")}
+    files.update(write_mesh_formats(stl, placements(sol), tmp))      # 3MF and GLB from those STLs
+    progress.done(f"{len(files)} files")
     for p in figures:
         files[p.name] = p
 

@@ -122,6 +122,6 @@ def test_failed_build_leaves_the_previous_folder_as_it_was(tmp_path, monkeypatch
     import hdgear.cad.export as export
     monkeypatch.setattr(export, "export_all", boom)
     with pytest.raises(KernelError if failure == "kernel" else KeyboardInterrupt):
-        pipeline.build(default_design(), target, angles=2, with_3d=False, force=True)
+        pipeline.build(default_design(), target, angles=2, with_3d=False, force=True, cad_process=False)
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
     assert [p.name for p in target.iterdir()] == ["keep.txt"]

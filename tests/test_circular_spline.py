@@ -26,7 +26,7 @@ def _swept(solution, phis):
 def case(request, solution, second_solution):
     sol = solution if request.param == "default" else second_solution
     bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
-    phis = np.radians(np.linspace(-89.0, 89.0, 8901))
+    phis = np.radians(np.linspace(-89.0, 89.0, 4451))          # every 0.04°
     return sol, bore, phis
 
 
@@ -35,7 +35,7 @@ def test_tooth_space_contains_the_flexspline_tooth_at_every_phi(case):
     assert bore.is_valid
     worst = 0.0
     boundary = bore.boundary
-    for p in phis[::2]:
+    for p in phis:
         pts = mirror_s2(sol.flexspline_tooth_s2(p))
         outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
         if outside.any():
@@ -114,6 +114,7 @@ def test_flexspline_outlines(solution):
         assert r.max() == pytest.approx(dv.a + solution.design.flexspline.d / 2 + dv.hf + dv.ha, abs=2e-3)
 
 
+@pytest.mark.full    # the clearance engine and its independent check see the deformed teeth in the fast suite
 def test_deformed_flexspline_fits_the_circular_spline(solution):
     bore = shapely.Polygon(solution.circular_spline_outline().polygon(0.002))
     pitch = 2 * np.pi / solution.design.gear.z_circ

@@ -45,6 +45,7 @@ from OCP.XCAFApp import XCAFApp_Application
 from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
 
 from ..fileio import atomic_write
+from ..dimensions import placements
 from ..errors import KernelError, OutputError
 from .parts import Part
 from .profile import Profile
@@ -116,20 +117,6 @@ def write_step(part: Part, path: Path) -> Path:
         _colour(ctool, label, COLOURS.get(part.name, (0.7, 0.7, 0.7)))
         _write_doc(doc, tmp)
     return _atomic(path, write)
-
-
-def placements(solution) -> dict[str, tuple[float, float, float, float]]:
-    """Where each part sits in the assembly: (x, y, z, rotation about Z in rad).
-
-    The toothed mid-planes coincide at z = width_flexspline/2; the circular
-    spline's tooth space 0 and the wave generator's major axis are on +X; the
-    flexspline (undeformed, as manufactured) has tooth 0 on +X.
-    """
-    v = solution.design.resolved_values()
-    mid = 0.5 * v["flexspline"]["width"]
-    return {"flexspline": (0.0, 0.0, 0.0, 0.0),
-            "circular_spline": (0.0, 0.0, mid - 0.5 * v["circular_spline"]["width"], 0.0),
-            "wave_generator": (0.0, 0.0, mid - 0.5 * v["wave"]["width"], 0.0)}
 
 
 def _location(place) -> TopLoc_Location:

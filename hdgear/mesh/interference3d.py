@@ -59,13 +59,13 @@ from __future__ import annotations
 
 import os
 import pickle
-import sys
 import time
 from dataclasses import dataclass
 
 import manifold3d as m3
 import numpy as np
 
+from ..child import child_command, read_frame
 from ..errors import KernelError
 
 __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour", "MAX_VERTICES",
@@ -283,56 +283,13 @@ def _inradius(section: m3.CrossSection, tolerance: float) -> float:
 
 # ---------------------------------------------------------------- several angles, several processes
 # ---------------------------------------------------------------- several angles, several processes
-# Run by ``python -c`` in each worker, with argv: the hdgear package's directory, then the worker's
-# own arguments. Not ``python -m hdgear.mesh.worker``: -m (like -c) puts the current directory first
-# on sys.path, so a planted manifold3d.py / numpy.py / pickle.py there would run. Nor ``python -I``:
-# it would also drop PYTHONPATH and the user site-packages, where hdgear's dependencies may live.
-# ``sys`` and ``os`` are loaded by the interpreter's start-up, before the current directory is on
-# the path; every relative entry ('' is the current directory) is dropped before anything else is
-# imported; hdgear is then loaded from the very directory the caller imported it from (by file
-# location, so that directory's neighbours, e.g. a source checkout's root, do not join the path).
-_BOOTSTRAP = """\
-import sys, os
-sys.path[:] = [p for p in sys.path if p and os.path.isabs(p)]
-pkg = sys.argv[1]
-if pkg:
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("hdgear", os.path.join(pkg, "__init__.py"),
-                                                  submodule_search_locations=[pkg])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["hdgear"] = mod
-    spec.loader.exec_module(mod)
-from hdgear.mesh.worker import main
-raise SystemExit(main(sys.argv[2:]))
-"""
-
+# Each worker is a fresh interpreter started by hdgear.child (current directory off sys.path, tied
+# to this process's thread, frames on its stdout).
 _WAKE = 0.5      # s: the longest the caller waits for a worker without checking signals and bounds
 
 
 def _worker_command(parent: int, label: int) -> list[str]:
-    import hdgear
-    init = getattr(hdgear, "__file__", None)
-    pkg = os.path.dirname(os.path.abspath(init)) if init and os.path.isfile(init) else ""
-    flags = []                    # the caller's own isolation flags, no weaker
-    if sys.flags.isolated:
-        flags.append("-I")
-    else:
-        if sys.flags.ignore_environment:
-            flags.append("-E")
-        if sys.flags.no_user_site:
-            flags.append("-s")
-    return [sys.executable, *flags, "-c", _BOOTSTRAP, pkg, str(parent), str(label)]
-
-
-def _read_exact(fd: int, n: int) -> bytes | None:
-    chunks, left = [], n
-    while left:
-        b = os.read(fd, min(left, 1 << 20))
-        if not b:
-            return None
-        chunks.append(b)
-        left -= len(b)
-    return b"".join(chunks)
+    return child_command("hdgear.mesh.worker", parent, label)
 
 
 def _pump(label: int, proc, payload: bytes, inbox) -> None:
@@ -352,8 +309,7 @@ def _pump(label: int, proc, payload: bytes, inbox) -> None:
                 pass
         fd = proc.stdout.fileno()
         while True:
-            head = _read_exact(fd, 8)
-            body = None if head is None else _read_exact(fd, int.from_bytes(head, "little"))
+            body = read_frame(fd)
             if body is None:
                 break
             inbox.put((label, time.monotonic(), body))

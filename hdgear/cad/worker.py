@@ -1,0 +1,174 @@
+"""The solids-and-files stage of a build in a child process, where Ctrl-C can end OCC's long calls.
+
+OCC's B-spline solids, its mesher (STL) and its STEP writer are C++ calls that hold the
+interpreter for seconds on a large gear: run in the build's own process, a Ctrl-C or SIGTERM would
+wait for each to return. :class:`CadJob` runs :func:`hdgear.cad.export.export_all` in a fresh
+interpreter started by :mod:`hdgear.child` (the current directory off ``sys.path``, killed by the
+kernel if the build's process dies). The build's process only waits, waking at least every
+:data:`WAKE` seconds: an interrupt kills the child at once, and the build discards its temporary
+folder as for any other failure.
+
+The child starts as soon as the solution exists, so that its imports and solids overlap the mesh
+check and the figures in the build's process (two cores do two things). What it sends back, one
+frame each (:func:`hdgear.child.read_frame`):
+
+* ``("progress", stage, done, total)`` after each part and file (replayed to the build's progress
+  display when the build reaches this stage);
+* ``("log", level, message)`` for each record of the ``hdgear`` logger (shown as the build's own);
+* ``("done", {name: path})`` at the end, or ``("error", exception)``: the same exception the stage
+  would have raised in-process (``KernelError``, ``OutputError``, ``OSError`` ...), re-raised here.
+
+Command line of the child (after the bootstrap): ``PARENT_PID``; the job, ``{"solution": Solution,
+"out_dir": str}``, is one pickle on its stdin.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import pickle
+import queue
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+from ..child import child_command, frame_sender, read_frame, sendable, tie_to_parent
+from ..errors import KernelError
+
+#: s: the longest the build's process waits for the child without looking at signals
+WAKE = 0.5
+
+
+class CadJob:
+    """``export_all(solution, out_dir)`` running in a child process; :meth:`result` waits for it.
+
+    Use as a context manager (or call :meth:`close`): leaving it kills a child still running.
+    """
+
+    def __init__(self, solution, out_dir: Path):
+        payload = pickle.dumps({"solution": solution, "out_dir": str(out_dir)},
+                               protocol=pickle.HIGHEST_PROTOCOL)
+        self._inbox: queue.Queue = queue.Queue()
+        self._done = False
+        self._stderr: list[bytes] = []
+        self.proc = subprocess.Popen(child_command("hdgear.cad.worker", os.getpid()), stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._threads = [threading.Thread(target=self._pump, args=(payload,), daemon=True),
+                         threading.Thread(target=self._drain, daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    # threads: feed the job and read frames; keep the child's stderr (shown with -v, and on a crash)
+    def _pump(self, payload: bytes) -> None:
+        try:
+            try:
+                self.proc.stdin.write(payload)
+            except (OSError, ValueError):
+                pass
+            finally:
+                try:
+                    self.proc.stdin.close()
+                except (OSError, ValueError):
+                    pass
+            fd = self.proc.stdout.fileno()
+            while (body := read_frame(fd)) is not None:
+                self._inbox.put(body)
+        except (OSError, ValueError):
+            pass
+        finally:
+            self._inbox.put(None)
+
+    def _drain(self) -> None:
+        try:
+            for line in self.proc.stderr:
+                self._stderr.append(line)
+        except (OSError, ValueError):
+            pass
+
+    def result(self, progress=None) -> dict[str, Path]:
+        """Wait for the files (name → path), passing progress and log records on as they come."""
+        from ..progress import logger
+        while True:
+            try:
+                body = self._inbox.get(timeout=WAKE)
+            except queue.Empty:
+                continue
+            if body is None:
+                break
+            frame = pickle.loads(body)
+            if frame[0] == "progress" and progress is not None:
+                progress(*frame[1:])
+            elif frame[0] == "log":
+                logger.log(frame[1], "%s", frame[2])
+            elif frame[0] == "done":
+                self._done = True
+                return {name: Path(p) for name, p in frame[1].items()}
+            elif frame[0] == "error":
+                err = frame[1]
+                if isinstance(err, BaseException):
+                    raise err
+                raise KernelError(f"the solids and files stage failed: {err}")
+        code = self.proc.wait()
+        for t in self._threads:
+            t.join(timeout=5)
+        last = b"".join(self._stderr).decode(errors="replace").strip().splitlines()[-1:]
+        raise KernelError(f"the solids-and-files process ended with exit code {code} before its files "
+                          f"were done" + (f": {last[0][:300]}" if last else ""))
+
+    def close(self) -> None:
+        if self._done:                  # it exits by itself right after its last frame
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.proc.wait(timeout=10 * WAKE)
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        from ..progress import logger
+        for line in b"".join(self._stderr).decode(errors="replace").splitlines():
+            logger.debug("solids-and-files process: %s", line)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _Forward(logging.Handler):
+    def __init__(self, send):
+        super().__init__()
+        self.send = send
+
+    def emit(self, record) -> None:
+        try:
+            self.send(("log", record.levelno, record.getMessage()))
+        except Exception:                                 # noqa: BLE001 - a log line is not worth a crash
+            pass
+
+
+def main(argv: list[str]) -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)          # the build's process handles Ctrl-C
+    tie_to_parent(int(argv[0]))
+    send = frame_sender()
+    log = logging.getLogger("hdgear")
+    log.addHandler(_Forward(send))
+    log.setLevel(logging.DEBUG)
+    log.propagate = False
+    try:
+        job = pickle.load(sys.stdin.buffer)
+        from .export import export_all
+        files = export_all(job["solution"], Path(job["out_dir"]),
+                           progress=lambda stage, done, total: send(("progress", stage, done, total)))
+        send(("done", {name: str(p) for name, p in files.items()}))
+        os._exit(0)         # every file is closed: skip tearing down the OCC shapes, which takes seconds
+    except BrokenPipeError:                               # the build stopped listening
+        return 1
+    except BaseException as err:                          # noqa: BLE001 - re-raised by the build
+        try:
+            send(sendable(("error", err)))
+        except OSError:
+            pass
+        return 1
+    return 0

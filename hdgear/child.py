@@ -1,0 +1,123 @@
+"""Child processes for long native calls: how they are started, tied to their parent and talked to.
+
+OCC's meshing and STEP writing and manifold3d's booleans are C++ calls that hold the interpreter:
+a Ctrl-C in the process that runs them waits until they return. They therefore run in child
+processes, which the parent (free to handle signals) kills on an interrupt, an error or a time
+bound. Used by the 3D check's workers (:mod:`hdgear.mesh.worker`) and the solids-and-files stage
+of a build (:mod:`hdgear.cad.worker`). This module imports nothing beyond the standard library.
+
+**Start-up.** A child runs ``python -c BOOTSTRAP PKG MODULE ARGS...``, not ``python -m MODULE``:
+-m (like -c) puts the current directory first on ``sys.path``, so a planted manifold3d.py /
+numpy.py / pickle.py there would run. Nor ``python -I``: it would also drop PYTHONPATH and the user
+site-packages, where hdgear's dependencies may live. ``sys`` and ``os`` are loaded by the
+interpreter's start-up, before the current directory is on the path; every relative entry ('' is
+the current directory) is dropped before anything else is imported; hdgear is then loaded from the
+very directory the caller imported it from (by file location, so that directory's neighbours, e.g.
+a source checkout's root, do not join the path), and ``MODULE.main(ARGS)`` runs. The caller's own
+isolation flags (-I, -E, -s) are passed on, no weaker.
+
+**Parent's death.** :func:`tie_to_parent`: on Linux the kernel sends the child SIGKILL when the
+*thread* that started it ends (``prctl(PR_SET_PDEATHSIG)``); elsewhere :func:`exit_if_orphaned`
+between jobs is the guard.
+
+**Frames.** Results go back on the child's original stdout as frames, each an 8-byte
+little-endian length and a pickle (:func:`frame_sender`, :func:`read_frame`); the child's fd 1 is
+pointed at stderr, so a stray print never corrupts a frame.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import sys
+
+BOOTSTRAP = """\
+import sys, os
+sys.path[:] = [p for p in sys.path if p and os.path.isabs(p)]
+pkg = sys.argv[1]
+if pkg:
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("hdgear", os.path.join(pkg, "__init__.py"),
+                                                  submodule_search_locations=[pkg])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["hdgear"] = mod
+    spec.loader.exec_module(mod)
+import importlib
+raise SystemExit(importlib.import_module(sys.argv[2]).main(sys.argv[3:]))
+"""
+
+
+def child_command(module: str, *args) -> list[str]:
+    """The command line that runs ``module.main(args)`` in a fresh interpreter, as described above."""
+    import hdgear
+    init = getattr(hdgear, "__file__", None)
+    pkg = os.path.dirname(os.path.abspath(init)) if init and os.path.isfile(init) else ""
+    flags = []
+    if sys.flags.isolated:
+        flags.append("-I")
+    else:
+        if sys.flags.ignore_environment:
+            flags.append("-E")
+        if sys.flags.no_user_site:
+            flags.append("-s")
+    return [sys.executable, *flags, "-c", BOOTSTRAP, pkg, module, *map(str, args)]
+
+
+def tie_to_parent(parent: int) -> None:
+    """End this process when ``parent`` dies (see the module doc). The parent may already have died
+    before the request took effect: checked right after it."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)      # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    exit_if_orphaned(parent)
+
+
+def exit_if_orphaned(parent: int) -> None:
+    if os.getppid() != parent:         # re-parented: the process that started us is gone
+        os._exit(3)
+
+
+def frame_sender():
+    """In the child: keep the original stdout for frames, point fd 1 at stderr; returns ``send(obj)``."""
+    frames = os.dup(1)
+    os.dup2(2, 1)
+
+    def send(obj) -> None:
+        data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        view = memoryview(len(data).to_bytes(8, "little") + data)
+        while view:
+            view = view[os.write(frames, view):]
+    return send
+
+
+def sendable(frame: tuple) -> tuple:
+    """``frame`` if it pickles and unpickles (some exception classes do not round-trip), else the
+    same frame with each exception in it replaced by its type and text."""
+    try:
+        pickle.loads(pickle.dumps(frame))
+        return frame
+    except Exception:                                     # noqa: BLE001
+        return tuple(f"{type(x).__name__}: {x}" if isinstance(x, BaseException) else x for x in frame)
+
+
+def read_exact(fd: int, n: int) -> bytes | None:
+    """``n`` bytes from ``fd``, or None at end of file."""
+    chunks, left = [], n
+    while left:
+        b = os.read(fd, min(left, 1 << 20))
+        if not b:
+            return None
+        chunks.append(b)
+        left -= len(b)
+    return b"".join(chunks)
+
+
+def read_frame(fd: int) -> bytes | None:
+    """One frame's pickle (still to be loaded), or None at end of file."""
+    head = read_exact(fd, 8)
+    return None if head is None else read_exact(fd, int.from_bytes(head, "little"))
