@@ -41,11 +41,15 @@ ANGLES = 8
 BOUND = 600
 
 
-def _run(*args, cwd):
+def _run(row: dict, *args, cwd):
     t = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "hdgear", *map(str, args)], capture_output=True, text=True,
-                         timeout=BOUND, cwd=cwd)
-    return out, time.perf_counter() - t
+    try:
+        return subprocess.run([sys.executable, "-m", "hdgear", *map(str, args)], capture_output=True, text=True,
+                              timeout=BOUND, cwd=cwd), time.perf_counter() - t
+    except subprocess.TimeoutExpired:
+        row[f"{args[0]}_timeout_s"] = BOUND
+        _log(row)
+        pytest.fail(f"hdgear {args[0]} ran past the {BOUND} s bound on seed {row['seed']}")
 
 
 def _log(row: dict) -> None:
@@ -67,12 +71,12 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
     design.save(path)
     row = {"seed": seed, "module": g.module, "z_flex": g.z_flex, "z_circ": g.z_circ}
 
-    chk, row["check_s"] = _run("check", path, "--json", "--angles", ANGLES, cwd=tmp_path)
+    chk, row["check_s"] = _run(row, "check", path, "--json", "--angles", ANGLES, cwd=tmp_path)
     row["check"] = chk.returncode
     assert "Traceback" not in chk.stderr, chk.stderr[-2000:]
     out = tmp_path / "out"
     if chk.returncode in (2, 3):
-        build, row["build_s"] = _run("build", path, "-o", out, "-q", "--angles", ANGLES, cwd=tmp_path)
+        build, row["build_s"] = _run(row, "build", path, "-o", out, "-q", "--angles", ANGLES, cwd=tmp_path)
         row["build"] = build.returncode
         row["reason"] = chk.stderr.strip().splitlines()[-1][:200] if chk.stderr.strip() else ""
         row["ok"] = build.returncode == chk.returncode and not out.exists()
@@ -84,7 +88,7 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
     verdict = json.loads(chk.stdout)
     row["min_clearance_um"] = verdict["min_clearance_mm"] * 1e3
 
-    build, row["build_s"] = _run("build", path, "-o", out, "-q", "--angles", ANGLES, cwd=tmp_path)
+    build, row["build_s"] = _run(row, "build", path, "-o", out, "-q", "--angles", ANGLES, cwd=tmp_path)
     row["build"] = build.returncode
     try:
         assert build.returncode == chk.returncode, build.stderr[-2000:]
