@@ -128,6 +128,7 @@ def test_a_failed_manifold_status_raises_kernel_error():
         _checked(bad, "building a test solid")
 
 
+@pytest.mark.full    # test_mesh_workers holds the pool against one process in the fast suite
 def test_forked_workers_give_the_same_result_as_one_process(solution):
     fs = solve(default_design().with_changes(wave={"w0_coef": 1.10}))
     a = run_check(fs, angles=3, against=solution, workers=0)

@@ -116,6 +116,8 @@ def test_failed_build_leaves_the_previous_folder_as_it_was(tmp_path, monkeypatch
     target = tmp_path / "out"
     target.mkdir()
     (target / "keep.txt").write_text("previous build")
+    import hdgear.report.figures as figures
+    monkeypatch.setattr(figures, "write_figures", lambda *a, **k: [])     # not what this test is about
 
     def boom(*a, **k):
         raise KernelError("simulated OCC failure") if failure == "kernel" else KeyboardInterrupt()

@@ -20,9 +20,8 @@ def test_there_is_a_cadquery_and_a_build123d_template():
     assert any("from build123d import" in t for t in text)
 
 
-# the build123d template runs in the full tier (make test-all); the fast suite runs the cadquery one
-@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.full) if "build123d" in p.stem else p
-                                  for p in TEMPLATES], ids=lambda p: p.stem)
+@pytest.mark.full      # each template builds every part and flange; make test-all
+@pytest.mark.parametrize("path", TEMPLATES, ids=lambda p: p.stem)
 def test_template_runs_headless_and_builds_valid_solids(path, monkeypatch):
     monkeypatch.setenv("HDGEAR_HEADLESS", "1")
     g = runpy.run_path(str(path), run_name="__main__")

@@ -63,8 +63,9 @@ def test_a_write_failure_in_the_child_is_the_same_output_error(tmp_path):
         job.result()
 
 
+@pytest.mark.full                # a 400-tooth build: make test-all
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("sig", [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.full)])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupt_while_the_solids_are_made_ends_the_build_at_once(tmp_path, sig):
     """A 400-tooth design: the figures are done while the child is still making solids; the signal
     ends the build with 130 within seconds, the child is gone and no temporary folder is left."""
@@ -116,6 +117,8 @@ def test_a_failed_stage_in_the_child_leaves_the_previous_folder_and_no_process(t
         jobs.append(self)
         raise KernelError("simulated OCC failure")
     monkeypatch.setattr(CadJob, "result", failing)
+    import hdgear.report.figures as figures
+    monkeypatch.setattr(figures, "write_figures", lambda *a, **k: [])     # not what this test is about
     with pytest.raises(KernelError):
         pipeline.build(default_design().with_changes(**COARSE), target, angles=1, with_3d=False, force=True)
     assert [p.name for p in tmp_path.iterdir()] == ["out"]

@@ -37,7 +37,7 @@ class _Check:
 
 
 def _fake_stages(files=("a.step", "report.md")):
-    def run_stages(design, tmp, angles, with_3d, progress):
+    def run_stages(design, tmp, angles, with_3d, progress, cad_process=True):
         out = {}
         for name in files:
             p = Path(tmp) / name
