@@ -16,9 +16,9 @@ install: $(VENV)/.installed
 demo: $(VENV)/.installed
 	$(VENV)/bin/hdgear build
 
-# the fast suite: every module, a few minutes (README: "Tests")
+# the fast suite: every module, about 5 minutes on 2 cores, one pytest-xdist worker per core (README: "Development")
 test: $(VENV)/.installed
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto
 
 # the end-to-end build of the default design through the CLI, files re-imported
 test-e2e: $(VENV)/.installed
@@ -26,10 +26,10 @@ test-e2e: $(VENV)/.installed
 
 # everything: the fast suite, the end-to-end build, more designs and CLI builds, the long sweeps
 test-all: $(VENV)/.installed
-	$(PY) -m pytest -m "slow or not slow"
+	$(PY) -m pytest -n auto -m "slow or not slow"
 
 test-slow: $(VENV)/.installed
-	$(PY) -m pytest -m slow
+	$(PY) -m pytest -n auto -m slow
 
 # issue 14's 500-design sweep alone: check, build and re-read every file, two designs at a time
 test-sweep: $(VENV)/.installed

@@ -72,13 +72,13 @@ def test_negative_addendum_clearance_is_caught():
 
 SWEEP = [
     ("paper", {}, None, False),
-    ("second", "second", None, False),
+    pytest.param("second", "second", None, False, marks=pytest.mark.full),
     # a smaller deformation is not safe either: the tooth leaving mesh near φ = 58° catches the
     # circular spline's tooth tip (6.5 µm at w0* = 1.00, 1.7 µm at 1.02: close to the tolerance)
     pytest.param("w0 1.00 against paper", {"wave": {"w0_coef": 1.00}}, "paper", True, marks=pytest.mark.full),
     ("w0 1.02 against paper", {"wave": {"w0_coef": 1.02}}, "paper", True),
     pytest.param("w0 1.06 against paper", {"wave": {"w0_coef": 1.06}}, "paper", True, marks=pytest.mark.full),
-    ("small arcs", {"tooth": {"rho_a": 0.55, "rho_f": 0.59}}, None, False),
+    pytest.param("small arcs", {"tooth": {"rho_a": 0.55, "rho_f": 0.59}}, None, False, marks=pytest.mark.full),
     ("c1 -0.01", {"circular_spline": {"addendum_clearance": -0.01}}, None, True),
     pytest.param("c2 -0.01", {"circular_spline": {"dedendum_clearance": -0.01}}, None, True, marks=pytest.mark.full),
 ]

@@ -151,7 +151,7 @@ def _random_solution(seed):
     return solve(random_valid_design(random.Random(seed)))
 
 
-@pytest.mark.parametrize("seed", [4, pytest.param(9, marks=pytest.mark.full), pytest.param(16, marks=pytest.mark.full)])   # one each of the flank topologies seen in sweeps
+@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.full) for s in (4, 9, 16)])   # the slow sweep has 60 more   # one each of the flank topologies seen in sweeps
 def test_random_designs_contain_and_touch_the_swept_tooth(seed):
     worst, tight = _containment_and_tightness(_random_solution(seed))
     assert worst < UM and tight < UM

@@ -147,7 +147,7 @@ def exact_sector(sol, per_mm: float = 10000.0, chord: float = 5e-5):
 
 
 # ---------------------------------------------------------------------------- the DXF files
-@pytest.fixture(scope="module", params=["wei2025", "coarse"])
+@pytest.fixture(scope="module", params=["wei2025", pytest.param("coarse", marks=pytest.mark.full)])   # coarse: make test-all
 def dxf(request, tmp_path_factory, solution):
     """Both modes of every part's DXF, written with write_dxf from the profiles (no solids needed)."""
     from hdgear.cad.export import _dxf_circles, dxf_outline, exact_curves, write_dxf
