@@ -8,12 +8,13 @@ import random
 from hdgear.design import default_design
 
 
-def random_design(rng: random.Random):
-    """One design drawn from ``rng`` (seeded by the caller: the same seed gives the same design)."""
+def random_changes(rng: random.Random) -> dict:
+    """One design's changes to the built-in design, drawn from ``rng`` (seeded by the caller: the same
+    seed gives the same changes). Not validated: many draws are designs hdgear refuses."""
     m = rng.uniform(0.2, 1.5)
     z = rng.randrange(60, 301, 2)
     dz = rng.choice([2, 4])
-    return default_design().with_changes(
+    return dict(
         name=f"random{rng.randrange(10 ** 6)}",
         gear={"module": round(m, 4), "z_flex": z, "z_circ": z + dz},
         tooth={"ha_coef": round(rng.uniform(0.6, 0.85), 3), "hf_coef": round(rng.uniform(0.85, 1.0), 3),
@@ -22,3 +23,23 @@ def random_design(rng: random.Random):
         flexspline={"d": round(m * rng.uniform(0.8, 1.3), 4)},
         wave={"w0_coef": round(rng.uniform(0.8, 1.25) * dz / 2, 3)},
     )
+
+
+def random_design(rng: random.Random):
+    """The design of :func:`random_changes`; raises ``DesignError`` where validation refuses it."""
+    return default_design().with_changes(**random_changes(rng))
+
+
+def random_design_file(rng: random.Random, path) -> None:
+    """Write the design of :func:`random_changes` as a design file, valid or not (what a user may write)."""
+    import tomllib
+
+    from hdgear.tomlwrite import dumps
+    data = tomllib.loads(default_design().to_toml())
+    for key, value in random_changes(rng).items():
+        if isinstance(value, dict):
+            data.setdefault(key, {}).update(value)
+        else:
+            data[key] = value
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(dumps(data))

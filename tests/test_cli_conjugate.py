@@ -50,3 +50,13 @@ def test_design_file_argument_and_errors(tmp_path):
     assert "gear.z_circ = 163" in out.stderr and "Traceback" not in out.stderr
     out = run("conjugate", str(tmp_path / "missing.toml"))
     assert out.returncode == 2 and "no such file" in out.stderr
+
+
+def test_table_says_why_a_region_is_not_defined(monkeypatch, capsys):
+    """A region missing from the domain gets its reason in the table, as report.json and the figure
+    give it (the text mode once printed nothing for it)."""
+    from hdgear import cli
+    from hdgear.geometry.envelope import ConjugateDomain
+    monkeypatch.setattr(ConjugateDomain, "region_notes", property(lambda self: {"II": "not defined: planted reason"}))
+    assert cli.main(["conjugate"]) == 0
+    assert "region II: not defined: planted reason" in " ".join(capsys.readouterr().out.split())

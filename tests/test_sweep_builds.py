@@ -1,7 +1,8 @@
 """Issue 14's sweep: 500 seeded random designs, each checked and built through the command line.
 
-For every seed the design is drawn from :func:`random_designs.random_design` (module 0.2-1.5 mm,
-60-300 teeth, Zc = Zr + 2 or + 4, tooth arcs, wall and w0* varied) and saved as a design file.
+For every seed the design is drawn by :func:`random_designs.random_changes` (module 0.2-1.5 mm,
+60-300 teeth, Zc = Zr + 2 or + 4, tooth arcs, wall and w0* varied) and saved as a design file,
+valid or not: a design that validation refuses is one of the cases.
 
 * ``hdgear check`` runs on it (:data:`ANGLES` wave-generator angles, 2D and 3D). A refusal (exit 2, the design; exit 3, a
   solve that did not converge) must be refused by ``hdgear build`` as well, with the same code and
@@ -29,9 +30,10 @@ from pathlib import Path
 
 import pytest
 from build_files import dxf_closed, step_solids, stl_watertight
-from random_designs import random_design
+from random_designs import random_changes, random_design_file
 
 from hdgear.analysis.assembly import mesh_period
+from hdgear.design import load_design
 
 SEEDS = range(5000, 5500)
 #: wave-generator angles of each check and build (the design's own 32 would double the sweep's time;
@@ -65,11 +67,10 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
     from test_clearance_independent import assert_agrees, compare
 
     from hdgear.solution import solve
-    design = random_design(random.Random(seed))
-    g = design.gear
     path = tmp_path / "design.toml"
-    design.save(path)
-    row = {"seed": seed, "module": g.module, "z_flex": g.z_flex, "z_circ": g.z_circ}
+    random_design_file(random.Random(seed), path)
+    g = random_changes(random.Random(seed))["gear"]
+    row = {"seed": seed, "module": g["module"], "z_flex": g["z_flex"], "z_circ": g["z_circ"]}
 
     chk, row["check_s"] = _run(row, "check", path, "--json", "--angles", ANGLES, cwd=tmp_path)
     row["check"] = chk.returncode
@@ -101,8 +102,8 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
         row["files_s"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        sol = solve(design)
-        theta = random.Random(seed).uniform(0.0, mesh_period(g.z_circ))
+        sol = solve(load_design(path))
+        theta = random.Random(seed).uniform(0.0, mesh_period(g["z_circ"]))
         rep = compare(sol, thetas=(theta,), backlash_teeth=10, seed=seed)
         row["clearance_worst_um"] = max(v for k, v in rep["worst"].items() if k != "backlash") * 1e3
         row["backlash_worst_um"] = rep["worst"]["backlash"] * 1e3

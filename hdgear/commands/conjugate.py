@@ -62,6 +62,8 @@ def run(args) -> int:
         if k in paper:
             line += f"   (paper: {paper[k][0]}° … {paper[k][1]}°)"
         out(line)
+    for k, note in dom.region_notes.items():          # a region that is empty or cut short, and why
+        out(f"region {k:>2}: {note}")
     out(f"region II counts curve 4 only outside the circular spline's tip circle "
           f"r = {dv.r_add_circ:.6f} mm")
     out("circular-spline flank pieces (tip circle → root): "
