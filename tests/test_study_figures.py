@@ -58,3 +58,27 @@ def test_the_pareto_figure(tmp_path):
     assert p.stat().st_size > 5000
     p1 = _save(pareto_figure(rows, objs[:1], front[:1], {r["key"] for r in rows[:4]}), tmp_path / "single.png")
     assert p1.stat().st_size > 5000
+
+
+def test_a_small_maps_values_are_readable():
+    """On a grid small enough for its values to be written in the cells, no contour label sits on
+    them, and the base design's star does not hide its own cell's value."""
+    from hdgear.study.figures import map_figure
+    rows = _rows()
+    fig = map_figure(rows, "tooth.rho_a", "tooth.rho_f", "profile_gap_23_mm", mark=(0.6, 0.64))
+    ax = fig.axes[0]
+    texts = [t for t in ax.texts if t.get_text() and "not evaluated" not in t.get_text()]
+    assert len(texts) == 8                                  # the 8 evaluated cells, no contour labels
+    star = (0.6, 0.64)
+    under = [t for t in texts if abs(t.get_position()[0] - star[0]) < 1e-9]
+    assert under and all(abs(t.get_position()[1] - star[1]) > 0.01 for t in under if
+                         abs(t.get_position()[1] - star[1]) < 0.03)
+
+
+def test_the_feasibility_legend_stays_off_the_designs():
+    from hdgear.study.figures import feasibility_map
+    fig = feasibility_map(_rows(), "tooth.rho_a", "tooth.rho_f", tolerance_mm=0.003, mark=(0.55, 0.59))
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    legend = ax.get_legend().get_window_extent()
+    assert legend.y1 <= ax.get_window_extent().y0 + 1, "the legend overlaps the plot"

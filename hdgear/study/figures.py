@@ -86,14 +86,19 @@ def map_figure(rows: list[dict], x: str, y: str, metric: str, mark: tuple[float,
     ax = fig.subplots()
     mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(Z), shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label=label)
+    cell_labels = len(xs) * len(ys) <= 64          # a small grid gets its values written in the cells
     if np.isfinite(Z).sum() >= 4 and len(xs) >= 2 and len(ys) >= 2 and np.nanmax(Z) > np.nanmin(Z):
         cs = ax.contour(xs, ys, Z, levels=8, colors="white", linewidths=0.7)
-        ax.clabel(cs, fontsize=7, fmt="%.3g")
+        if not cell_labels:                         # else the contour labels would sit on the cells'
+            ax.clabel(cs, fontsize=7, fmt="%.3g")
     for bx, by, status in bad:
         ax.plot(bx, by, "x", color="0.3", ms=9)
+    dy = (ys[1] - ys[0]) if len(ys) > 1 else 1.0
     for (j, i) in ((j, i) for i in range(len(ys)) for j in range(len(xs))):
-        if np.isfinite(Z[i, j]) and len(xs) * len(ys) <= 64:
-            ax.text(xs[j], ys[i], f"{Z[i, j]:.3g}", ha="center", va="center", fontsize=6.5, color="white")
+        if np.isfinite(Z[i, j]) and cell_labels:
+            under_mark = mark is not None and np.isclose(mark[0], xs[j]) and np.isclose(mark[1], ys[i])
+            ax.text(xs[j], ys[i] - (0.28 * dy if under_mark else 0.0), f"{Z[i, j]:.3g}", ha="center",
+                    va="center", fontsize=6.5, color="white")   # below the base design's star, not under it
     if mark is not None:
         ax.plot(*mark, marker="*", color="tab:red", ms=14, mec="white", label="base design")
         ax.legend(fontsize=8, loc="upper right")
@@ -187,7 +192,8 @@ def feasibility_map(rows: list[dict], x: str, y: str, tolerance_mm: float | None
     ax.set_ylabel(_axis(y))
     ax.margins(0.06)
     ax.set_title("feasibility: where interference starts", fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    # below the axes: inside, a legend hides designs wherever it goes on a dense sample
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
     fig.tight_layout()
     return fig
 
