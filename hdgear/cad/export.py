@@ -22,6 +22,7 @@ Files written (all mm):
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import time
@@ -498,25 +499,32 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     """
     from .profile import ellipse_offset
 
-    def rows():
+    def blocks():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
             for k, seg in enumerate(outline.segments):
                 pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
-                for x, y in pts[:-1]:
-                    yield outline.name, k, seg.tooth, seg.label, x, y
+                yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
         off = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
         n = int(math.ceil(2 * math.pi * d.derived.a / max_chord))
         t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-        for x, y in ellipse_offset(d.derived.a, d.derived.b, off, t)[0]:
-            yield "wave_generator", 0, -1, "plug", x, y
+        yield ("wave_generator", 0, -1, "plug"), ellipse_offset(d.derived.a, d.derived.b, off, t)[0]
 
     def write(tmp: Path) -> None:
+        # A segment's rows share their first four fields: those are quoted once by the csv module (as
+        # a row-by-row csv.writer would), and the coordinates of the whole segment are formatted by one
+        # %-operation ("%.9f" is f"{x:.9f}"): the same file, byte for byte, in a third of the time.
+        head = io.StringIO()
+        w = csv.writer(head)
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
             w.writerow(["part", "segment", "tooth", "label", "x_mm", "y_mm"])
-            for part, k, tooth, label, x, y in rows():
-                w.writerow([part, k, tooth, label, f"{x:.9f}", f"{y:.9f}"])
+            fh.write(head.getvalue())
+            for fields, pts in blocks():
+                head.seek(0)
+                head.truncate()
+                w.writerow(fields)
+                row = head.getvalue()[:-len(w.dialect.lineterminator)].replace("%", "%%") + ",%.9f,%.9f"
+                fh.write((row + w.dialect.lineterminator) * len(pts) % tuple(np.asarray(pts, float).ravel()))
     return _atomic(path, write)
 
 
