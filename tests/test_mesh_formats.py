@@ -343,3 +343,23 @@ def test_3mf_zip_is_a_valid_package(built):
         assert targets == ["/3D/3dmodel.model"]
         types = z.read("[Content_Types].xml").decode()
         assert "application/vnd.ms-package.3dmanufacturing-3dmodel+xml" in types
+
+
+def test_the_same_build_gives_the_same_bytes(built, tmp_path):
+    """3MF and GLB are reproducible: written again from the same STLs, every file is identical
+    (trimesh alone gives random UUIDs and the current time in the 3MF zip)."""
+    from hdgear.cad.export import placements
+    from hdgear.mesh.formats import write_mesh_formats
+    sol, out, stl, new, _, _ = built
+    again = write_mesh_formats(stl, placements(sol), tmp_path)
+    assert set(again) == set(new)
+    for name in new:
+        assert again[name].read_bytes() == new[name].read_bytes(), name
+    uuids = []
+    for name in new:
+        if name.endswith(".3mf"):
+            with zipfile.ZipFile(new[name]) as z:
+                text = z.read("3D/3dmodel.model").decode()
+                assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in z.infolist())
+            uuids += __import__("re").findall(r'UUID="([0-9a-f-]{36})"', text)
+    assert uuids and len(uuids) == len(set(uuids)), "a UUID is used twice"

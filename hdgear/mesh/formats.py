@@ -129,9 +129,40 @@ def _glb(scene: trimesh.Scene, colours: dict) -> bytes:
 
 
 def _3mf(scene: trimesh.Scene) -> bytes:
-    from trimesh.exchange.threemf import export_3MF
+    """The 3MF of ``scene``, the same bytes for the same scene: trimesh gives every object and build
+    item a random UUID (``uuid.uuid4``) and the zip entries the current time. Here the UUIDs are
+    name-based (``uuid5`` of the scene's title and a counter: unique within the file, and across
+    hdgear's files, which have different titles), and every entry is stamped 1980-01-01, the zip
+    format's epoch."""
+    import itertools
+    import uuid
+    from types import SimpleNamespace
+
+    from trimesh.exchange import threemf
     scene.metadata["Application"] = f"hdgear {__version__}"
-    return export_3MF(scene)
+    count = itertools.count()
+    title = scene.metadata.get("Title", "")
+    stable = SimpleNamespace(uuid4=lambda: uuid.uuid5(uuid.NAMESPACE_URL, f"hdgear:{title}:{next(count)}"))
+    saved, threemf.uuid = threemf.uuid, stable          # write_mesh_formats writes one file at a time
+    try:
+        data = threemf.export_3MF(scene)
+    finally:
+        threemf.uuid = saved
+    return _zip_at_epoch(data)
+
+
+def _zip_at_epoch(data: bytes) -> bytes:
+    """The same zip with every entry's time set to 1980-01-01 00:00 (order, names, bytes and
+    compression kept)."""
+    import io
+    import zipfile
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            fixed = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
+            fixed.external_attr = info.external_attr
+            dst.writestr(fixed, src.read(info), compress_type=info.compress_type, compresslevel=5)
+    return out.getvalue()
 
 
 def write_mesh_formats(stl_files: dict[str, Path], placements: dict, out_dir: Path, *,
