@@ -1,8 +1,12 @@
 """Benchmark: `hdgear build` end to end, stage by stage, for the default and a 200/202 design.
 
 Each build runs in a fresh process (imports included, as a user sees it); the
-stage times come from the pipeline's own progress records. Prints medians over
---repeat runs (default 3). Not a test: these machines are shared and noisy.
+stage times come from the pipeline's own progress records. Each design is built
+both ways, alternating: with the solids and files made in their child process
+alongside the check and figures (as ``hdgear build`` does), and in-process after
+them (``cad_process=False``); the ratio of the two wall times is printed. Prints
+medians over --repeat runs (default 3). Not a test: these machines are shared
+and noisy.
 
     python benchmarks/bench_build.py [--repeat N]
 """
@@ -27,7 +31,7 @@ from hdgear.progress import Progress
 t_imp = time.perf_counter() - t0
 d = load_design(sys.argv[1]) if sys.argv[1] != "-" else default_design()
 p = Progress(silent=True)
-r = build(d, sys.argv[2], progress=p)
+r = build(d, sys.argv[2], progress=p, cad_process=sys.argv[3] == "child")
 times = dict(p.times); times["imports"] = t_imp; times["process total"] = time.perf_counter() - t0
 print(json.dumps(times))
 """
@@ -45,21 +49,34 @@ def main() -> None:
         cases = {"wei2025 160/162": "-", "m0.4 200/202": str(fine_path)}
         results = {}
         for name, design in cases.items():
-            runs = []
+            runs = {"child": [], "in-process": []}
             for k in range(args.repeat):
-                out = Path(tmp) / f"out{k}"
-                a = time.perf_counter()
-                proc = subprocess.run([sys.executable, "-c", CHILD, design, str(out)],
-                                      capture_output=True, text=True, check=True)
-                wall = time.perf_counter() - a
-                t = json.loads(proc.stdout.strip().splitlines()[-1])
-                t["wall"] = wall
-                runs.append(t)
-            results[name] = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-    stages = [k for k in results[next(iter(results))] if k not in ("wall",)]
-    print(f"{'stage (median of %d, s)' % args.repeat:<30}" + "".join(f"{n:>18}" for n in results))
+                for mode in runs:
+                    out = Path(tmp) / f"out{k}{mode}"
+                    a = time.perf_counter()
+                    proc = subprocess.run([sys.executable, "-c", CHILD, design, str(out),
+                                           "child" if mode == "child" else "here"],
+                                          capture_output=True, text=True, check=True)
+                    wall = time.perf_counter() - a
+                    t = json.loads(proc.stdout.strip().splitlines()[-1])
+                    t["wall"] = wall
+                    runs[mode].append(t)
+            for mode, rs in runs.items():
+                keys = sorted({k for r in rs for k in r}, key=list(rs[0]).index)
+                results[f"{name} {mode}"] = {k: statistics.median(r.get(k, float("nan")) for r in rs)
+                                             for k in keys}
+            ratios = [b["wall"] / a["wall"] for a, b in zip(runs["child"], runs["in-process"])]
+            results[f"{name} {mode}"]["_ratio"] = statistics.median(ratios)
+    names = list(results)
+    stages = [k for k in results[names[1]] if k not in ("wall", "_ratio")]
+    w = max(map(len, names)) + 2
+    print(f"{'stage (median of %d, s)' % args.repeat:<24}" + "".join(f"{n:>{w}}" for n in names))
     for s in stages + ["wall"]:
-        print(f"{s:<30}" + "".join(f"{results[n].get(s, float('nan')):>18.2f}" for n in results))
+        print(f"{s:<24}" + "".join(f"{results[n].get(s, float('nan')):>{w}.2f}" for n in names))
+    for n in names:
+        if "_ratio" in results[n]:
+            print(f"{n.rsplit(' ', 1)[0]}: in-process / child-process wall time, median of the paired runs: "
+                  f"{results[n]['_ratio']:.2f}x")
     print("\ngoal: default design end to end < 20 s on this 2-core machine")
 
 
