@@ -43,6 +43,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.full    # the end-to-end build (make test-e2e) makes its files this way too
 def test_the_child_writes_the_files_export_all_writes(tmp_path):
     sol = solve(default_design().with_changes(**COARSE))
     stages = []

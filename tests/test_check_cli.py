@@ -40,6 +40,7 @@ def test_text_verdict():
     assert "3D check skipped" in out.stdout
 
 
+@pytest.mark.full    # two 3D checks of a deeply interfering design; test_analysis_interference checks --against in-process
 def test_against_a_made_circular_spline_exits_one_and_names_teeth(tmp_path):
     path = tmp_path / "bigger_w0.toml"
     default_design().with_changes(name="bigger_w0", wave={"w0_coef": 1.10}).save(path)

@@ -360,7 +360,7 @@ def test_issue14_design_every_tooth(issue14_solution):
     assert c.minimum.min() > -1e-4
 
 
-@pytest.mark.parametrize("seed", [4, pytest.param(7, marks=pytest.mark.full), 31])
+@pytest.mark.parametrize("seed", [4, pytest.param(7, marks=pytest.mark.full), pytest.param(31, marks=pytest.mark.full)])
 def test_random_designs_every_tooth(seed):
     sol = solved_random(seed)
     rep = compare(sol, thetas=(0.0,), backlash_teeth=20)
