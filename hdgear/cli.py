@@ -75,6 +75,11 @@ def _signals_interrupt():
         raise _Interrupted(signal.Signals(signum).name)
 
     previous = {}
+    # a process started with these signals blocked (a mask inherited from its parent) would never see
+    # them, and a SIGTERM would leave the command running to its end: unblock them in this thread
+    if hasattr(signal, "pthread_sigmask"):
+        with contextlib.suppress(OSError, ValueError):
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM, signal.SIGHUP})
     for sig in (signal.SIGTERM, signal.SIGHUP):
         try:
             previous[sig] = signal.signal(sig, handler)

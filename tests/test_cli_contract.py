@@ -191,3 +191,16 @@ def test_interfering_teeth_include_what_3d_finds(tmp_path):
     three_d = {p["tooth"] for p in r.to_json()["interferences_3d"]}
     assert three_d and three_d <= set(r.interfering_teeth)
     assert {o.tooth for o in r.interferences} <= set(r.interfering_teeth)
+
+
+def test_sigterm_reaches_a_command_started_with_it_blocked(tmp_path):
+    """A parent may hand its children a signal mask with SIGTERM blocked; the command unblocks it, so
+    SIGTERM still ends it with 130."""
+    code = ("import signal, subprocess, sys\n"
+            "signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})\n"
+            "p = subprocess.Popen([sys.executable, '-m', 'hdgear', 'check', '--angles', '64'],\n"
+            "                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)\n"
+            "import time; time.sleep(3); p.send_signal(signal.SIGTERM); _, err = p.communicate(timeout=120)\n"
+            "print(p.returncode); print(err[-300:], file=sys.stderr)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.stdout.strip() == "130", r.stderr
