@@ -121,3 +121,28 @@ def read_frame(fd: int) -> bytes | None:
     """One frame's pickle (still to be loaded), or None at end of file."""
     head = read_exact(fd, 8)
     return None if head is None else read_exact(fd, int.from_bytes(head, "little"))
+
+
+def pump(proc, payload: bytes, deliver) -> None:
+    """Thread body: write ``payload`` to the child's stdin and close it, then call ``deliver(body)``
+    for each frame it sends and ``deliver(None)`` at the end (end of file, or the child gone)."""
+    try:
+        try:
+            fd = proc.stdin.fileno()
+            view = memoryview(payload)
+            while view:
+                view = view[os.write(fd, view[: 1 << 20]):]
+        except (OSError, ValueError):          # the child is gone; its exit code tells why
+            pass
+        finally:
+            try:
+                proc.stdin.close()
+            except (OSError, ValueError):
+                pass
+        fd = proc.stdout.fileno()
+        while (body := read_frame(fd)) is not None:
+            deliver(body)
+    except (OSError, ValueError):
+        pass
+    finally:
+        deliver(None)

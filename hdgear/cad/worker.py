@@ -35,7 +35,7 @@ import sys
 import threading
 from pathlib import Path
 
-from ..child import child_command, frame_sender, read_frame, sendable, tie_to_parent
+from ..child import child_command, frame_sender, pump, sendable, tie_to_parent
 from ..errors import KernelError
 
 #: s: the longest the build's process waits for the child without looking at signals
@@ -56,31 +56,13 @@ class CadJob:
         self._stderr: list[bytes] = []
         self.proc = subprocess.Popen(child_command("hdgear.cad.worker", os.getpid()), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        self._threads = [threading.Thread(target=self._pump, args=(payload,), daemon=True),
+        self._threads = [threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put), daemon=True),
                          threading.Thread(target=self._drain, daemon=True)]
         for t in self._threads:
             t.start()
 
-    # threads: feed the job and read frames; keep the child's stderr (shown with -v, and on a crash)
-    def _pump(self, payload: bytes) -> None:
-        try:
-            try:
-                self.proc.stdin.write(payload)
-            except (OSError, ValueError):
-                pass
-            finally:
-                try:
-                    self.proc.stdin.close()
-                except (OSError, ValueError):
-                    pass
-            fd = self.proc.stdout.fileno()
-            while (body := read_frame(fd)) is not None:
-                self._inbox.put(body)
-        except (OSError, ValueError):
-            pass
-        finally:
-            self._inbox.put(None)
-
+    # threads: feed the job and read frames (hdgear.child.pump); keep the child's stderr (shown with -v,
+    # and on a crash)
     def _drain(self) -> None:
         try:
             for line in self.proc.stderr:

@@ -65,7 +65,7 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
-from ..child import child_command, read_frame
+from ..child import child_command, pump
 from ..errors import KernelError
 
 __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour", "MAX_VERTICES",
@@ -292,31 +292,8 @@ def _worker_command(parent: int, label: int) -> list[str]:
     return child_command("hdgear.mesh.worker", parent, label)
 
 
-def _pump(label: int, proc, payload: bytes, inbox) -> None:
-    """Thread body: feed a worker its jobs, then pass its framed replies to ``inbox`` until EOF."""
-    try:
-        try:
-            fd = proc.stdin.fileno()
-            view = memoryview(payload)
-            while view:
-                view = view[os.write(fd, view[: 1 << 20]):]
-        except (OSError, ValueError):          # the worker is gone; its exit code tells why
-            pass
-        finally:
-            try:
-                proc.stdin.close()
-            except (OSError, ValueError):
-                pass
-        fd = proc.stdout.fileno()
-        while True:
-            body = read_frame(fd)
-            if body is None:
-                break
-            inbox.put((label, time.monotonic(), body))
-    except (OSError, ValueError):
-        pass
-    finally:
-        inbox.put((label, time.monotonic(), None))
+def _deliver(inbox, label: int, body: bytes | None) -> None:
+    inbox.put((label, time.monotonic(), body))
 
 
 class IntersectionPool:
@@ -374,6 +351,7 @@ class IntersectionPool:
 
     def start(self) -> None:
         """Start the workers (nothing with ``workers=0`` or no jobs)."""
+        import functools
         import queue
         import subprocess
         import tempfile
@@ -392,7 +370,7 @@ class IntersectionPool:
             self._procs.append(subprocess.Popen(_worker_command(os.getpid(), k), stdin=subprocess.PIPE,
                                                 stdout=subprocess.PIPE, stderr=err, bufsize=0, close_fds=True))
             proc = self._procs[-1]
-            t = threading.Thread(target=_pump, args=(k, proc, payload, self._inbox),
+            t = threading.Thread(target=pump, args=(proc, payload, functools.partial(_deliver, self._inbox, k)),
                                  name=f"hdgear-3d-worker-{k}", daemon=True)
             self._threads.append(t)
             t.start()
