@@ -131,6 +131,8 @@ class ExportParams:
     stl_angular_deg: float = _f(TOLERANCES.stl_angular_deg, "deg", "STL angular deflection")
     dxf: str = _f("arcs", "", "DXF flank curves: 'arcs' (tangent lines and arcs, what wire-EDM posts accept) "
                   "or 'splines' (B-splines)", choices=("arcs", "splines"))
+    figures: tuple[str, ...] = _f(("png", "svg"), "", "formats every figure is written in; [] for no figures",
+                                  choices=("png", "svg", "pdf"))
 
 
 #: Accepted range of every bounded key: (low, high, low_open, high_open, unit or "·m"/"·D" scale).
@@ -576,6 +578,16 @@ def _coerce(name: str, fld, value):
     typ = fld.type if isinstance(fld.type, str) else str(fld.type)
     if value is None and "None" in typ:          # from Python: back to the derived default
         return None
+    if typ.startswith("tuple"):                  # a list of choices, e.g. export.figures
+        if isinstance(value, str) or not isinstance(value, (list, tuple)):
+            raise DesignError(name, value, "must be a list, e.g. " + repr(list(fld.default)).replace("'", '"'))
+        choices = fld.metadata["choices"]
+        for item in value:
+            if item not in choices:
+                raise DesignError(name, item, f"must be one of {', '.join(repr(c) for c in choices)}")
+        if len(set(value)) != len(value):
+            raise DesignError(name, list(value), "lists a value twice")
+        return tuple(value)
     if "float" in typ:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignError(name, value, f"must be a number ({fld.metadata['unit'] or 'dimensionless'})")

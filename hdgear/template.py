@@ -32,7 +32,8 @@ def design_template(design: Design, name: str | None = None, origin: str | None 
             meaning = f.metadata["doc"] + (f", {unit}" if unit else "")
             choices = f.metadata.get("choices")
             if choices:
-                meaning += " (one of " + ", ".join(repr(c) for c in choices) + ")"
+                many = str(f.type).startswith("tuple")
+                meaning += (" (any of " if many else " (one of ") + ", ".join(repr(c) for c in choices) + ")"
             if value is None:
                 derived = resolved.get(section, {}).get(f.name)
                 shown = "" if derived is None else _short(derived)

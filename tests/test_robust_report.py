@@ -123,7 +123,7 @@ def test_figures_render_with_their_notes(case, tmp_path):
         texts = [t.get_text() for ax in fig.axes for t in ax.texts] + [ax.get_title() for ax in fig.axes]
         if drawer is F._smaller_radii:
             assert any("not defined" in t for t in texts)
-        F._save(fig, tmp_path / f"{name}_{drawer.__name__}.png")
+        F.save_formats(fig, tmp_path, f"{name}_{drawer.__name__}", ("png",))
     assert (tmp_path / f"{name}__smaller_radii.png").stat().st_size > 10_000
 
 

@@ -1,8 +1,15 @@
 """Figures of the mesh, after the paper's Figs. 4-10, and two it lacks (backlash, clearance vs θ).
 
 Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (the Agg
-renderer; pyplot and the global backend are left alone) and written as PNG and
-SVG, each through a temporary file renamed into place.
+renderer; pyplot and the global backend are left alone) and written in each of
+the design's ``export.figures`` formats (PNG and SVG by default, PDF on request,
+none for ``[]``), each through a temporary file renamed into place.
+
+A figure is laid out once and then rendered once per format: one layout pass
+(constrained layout and text extents, no pixels) fixes the axes and the tight
+bounding box, the layout engine is then switched off and every format is drawn
+from that layout. ``savefig(bbox_inches="tight")`` would instead draw each file
+twice (a dry run for the box, then the render) and lay it out again each time.
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.figure import Figure
 
 from ..analysis.assembly import Assembly
@@ -40,16 +48,25 @@ FIGURES = {
 _CURVE_COLORS = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:red"}
 
 
-def write_figures(solution: Solution, result: CheckResult, out_dir: Path) -> list[Path]:
-    """Draw every figure of :data:`FIGURES` into ``out_dir``; returns the files written (PNG and SVG)."""
+def write_figures(solution: Solution, result: CheckResult, out_dir: Path,
+                  formats: tuple[str, ...] | None = None) -> list[Path]:
+    """Draw every figure of :data:`FIGURES` into ``out_dir`` in each of ``formats`` (default: the design's
+    ``export.figures``); returns the files written, none when ``formats`` is empty."""
+    formats = tuple(solution.design.export.figures if formats is None else formats)
+    if not formats:
+        return []
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise OutputError(f"cannot create {out_dir}: {err}") from err
-    asm = Assembly(solution)
-    state = asm.state(0.0)
-    clearance = ClearanceEngine(asm, solution.design.check.mesh_gap).evaluate(state)
+    if result.assembly is not None and result.against is None and result.state_at_zero is not None:
+        # the check's own assembly and its clearance at θ = 0 (angle 0 is always checked)
+        asm, state, clearance = result.assembly, result.state_at_zero, result.at_zero
+    else:
+        asm = Assembly(solution)
+        state = asm.state(0.0)
+        clearance = ClearanceEngine(asm, result.mesh_gap).evaluate(state)
     drawers = {
         "fig04_conjugate_domain": lambda: _conjugate_domain(solution),
         "fig05_conjugate_profiles": lambda: _conjugate_profiles(solution),
@@ -63,9 +80,7 @@ def write_figures(solution: Solution, result: CheckResult, out_dir: Path) -> lis
     }
     written = []
     for stem, draw in drawers.items():
-        fig = draw()
-        for ext in ("png", "svg"):
-            written.append(_save(fig, out_dir / f"{stem}.{ext}"))
+        written += save_formats(draw(), out_dir, stem, formats)
     return written
 
 
@@ -208,7 +223,13 @@ def profile_gap_23(sol: Solution) -> Quantity:
 
 
 def smaller_radii_variants(sol: Solution, step: float = 0.05):
-    """(label, solution or None, error) for the design and for ρa and ρf smaller by ``step`` mm."""
+    """(label, solution or None, error) for the design and for ρa and ρf smaller by ``step`` mm.
+
+    Solved once per solution and step: Fig. 6 and the report share them."""
+    return sol.shared(("smaller_radii_variants", step), lambda: _solve_smaller_radii(sol, step))
+
+
+def _solve_smaller_radii(sol: Solution, step: float):
     t = sol.design.tooth
     out = [(f"ρa = {t.rho_a:g}, ρf = {t.rho_f:g} mm (design)", sol, None)]
     for key, label in (("rho_a", "ρa"), ("rho_f", "ρf")):
@@ -437,6 +458,21 @@ def _clearance_vs_theta(result: CheckResult) -> Figure:
     return fig
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    fmt = path.suffix[1:]
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight"))
+#: savefig's padding around the tight bounding box, inches (its default for bbox_inches="tight")
+_PAD_INCHES = 0.1
+_DPI = 150
+
+
+def save_formats(fig: Figure, out_dir: Path, stem: str, formats) -> list[Path]:
+    """Lay ``fig`` out once and write ``out_dir/stem.<fmt>`` for each format from that layout."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()                 # runs the layout engine: the one layout pass
+    bbox = fig.get_tightbbox(renderer).padded(_PAD_INCHES)
+    # keep that layout for every format's render: no engine at all ('none' leaves a placeholder, for which
+    # savefig would draw a dry run first); None obeys the rc settings, pinned off here
+    with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+    return [atomic_write(out_dir / f"{stem}.{fmt}",
+                         lambda tmp, fmt=fmt: fig.savefig(tmp, format=fmt, dpi=_DPI, bbox_inches=bbox))
+            for fmt in formats]

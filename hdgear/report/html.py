@@ -541,9 +541,13 @@ def _figure_captions() -> dict[str, str]:
 def _figures(figures: list[Path]) -> tuple[str, int]:
     captions = _figure_captions()
     order = {stem: i for i, stem in enumerate(captions)}
-    pngs = sorted((Path(p) for p in figures if Path(p).suffix.lower() == ".png"),
+    by_stem: dict[str, dict[str, Path]] = {}
+    for p in map(Path, figures):
+        by_stem.setdefault(p.stem, {})[p.suffix.lower()] = p
+    # the PNG is embedded; a figure written only as SVG is embedded as SVG (a PDF alone is not embedded)
+    pngs = sorted((f.get(".png") or f[".svg"] for f in by_stem.values() if ".png" in f or ".svg" in f),
                   key=lambda p: (order.get(p.stem, len(order)), p.name))
-    svgs = {Path(p).stem for p in figures if Path(p).suffix.lower() == ".svg"}
+    svgs = {stem for stem, f in by_stem.items() if ".svg" in f and ".png" in f}
     out = ['<section id="figures"><h2>Figures</h2>']
     n = 0
     for i, p in enumerate(pngs, 1):
@@ -554,12 +558,13 @@ def _figures(figures: list[Path]) -> tuple[str, int]:
             out.append(f"<p>Figure {i}: {_e(p.name)} could not be read ({_e(err.strerror or err)}).</p>")
             continue
         vector = f"; vector copy {p.stem}.svg" if p.stem in svgs else ""
-        out.append(f'<figure id="fig-{_e(p.stem)}"><img src="data:image/png;base64,{blob}" alt="{_e(what)}">'
+        mime = "image/png" if p.suffix.lower() == ".png" else "image/svg+xml"
+        out.append(f'<figure id="fig-{_e(p.stem)}"><img src="data:{mime};base64,{blob}" alt="{_e(what)}">'
                    f"<figcaption>Figure {i}. {_e(what[:1].upper() + what[1:])}. "
                    f"<span class=\"file\">({_e(p.name)}{_e(vector)})</span></figcaption></figure>")
         n += 1
     if not pngs:
-        out.append("<p>No figures were given.</p>")
+        out.append("<p>No figures were drawn (<code>[export] figures = []</code>).</p>")
     out.append("</section>")
     return "\n".join(out), n
 

@@ -241,8 +241,13 @@ def _markdown(solution: Solution, result: CheckResult, data: dict, figures: list
     L += ["", "## Figures", ""]
     names = {Path(f).name for f in figures}
     for stem, what in FIGURES.items():
-        if f"{stem}.png" in names:
-            L += [f"### {what}", "", f"![{what}]({stem}.png)", ""]
+        shown = next((f"{stem}.{ext}" for ext in ("png", "svg") if f"{stem}.{ext}" in names), None)
+        if shown:
+            L += [f"### {what}", "", f"![{what}]({shown})", ""]
+        elif f"{stem}.pdf" in names:
+            L += [f"### {what}", "", f"[{stem}.pdf]({stem}.pdf)", ""]
+    if not names:
+        L += ["No figures were drawn (`[export] figures = []`).", ""]
     L += ["## Per-tooth numbers", "",
           "`clearance_per_tooth.csv` holds every tooth's flank, tip and root clearances, backlash and radial "
           "engagement at θ = 0; `report.json` holds the same and the result at every checked angle.", ""]
