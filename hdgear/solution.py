@@ -7,7 +7,7 @@ builds outlines on request. It imports no CAD kernel.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -33,11 +33,25 @@ class Solution:
     envelope: Envelope
     domain: ConjugateDomain
     flank: CircularSplineFlank
+    #: intermediates that several later stages use, each computed once on first use (see :meth:`shared`)
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def shared(self, key, make):
+        """``make()``, computed on the first call for ``key`` and returned again on later ones.
+
+        For results that several stages need and that are costly (the circular spline's outline,
+        the Fig. 6 variant solves): the analysis, the figures and the report then share one copy.
+        Callers treat the value as read-only.
+        """
+        if key not in self.cache:
+            self.cache[key] = make()
+        return self.cache[key]
 
     # ------------------------------------------------------------------ outlines
     def circular_spline_outline(self, per_mm: float = 1000.0) -> Outline:
-        """The circular spline's toothed bore, counter-clockwise (gear frame, mm)."""
-        return circular_spline_outline(self.flank, self.design.gear.z_circ, per_mm)
+        """The circular spline's toothed bore, counter-clockwise (gear frame, mm); computed once per ``per_mm``."""
+        return self.shared(("circular_spline_outline", float(per_mm)),
+                           lambda: circular_spline_outline(self.flank, self.design.gear.z_circ, per_mm))
 
     def flexspline_outline(self, theta: float | None = None, n_arc: int = 9) -> Outline:
         """The flexspline's toothed outer boundary; ``theta=None`` undeformed, else deformed at θ (rad)."""

@@ -77,6 +77,9 @@ class CheckResult:
     with_3d: bool
     width: float
     times: dict[str, float]
+    #: the check's own assembly and its state at θ = 0, for the figures (not part of the JSON)
+    assembly: Assembly | None = field(default=None, repr=False, compare=False)
+    state_at_zero: object = field(default=None, repr=False, compare=False)
 
     # ------------------------------------------------------------------ verdicts
     @property
@@ -346,7 +349,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     times["total"] = time.perf_counter() - t0
     return CheckResult(design=design.name, against=None if against is None else against.design.name,
                        z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap,
-                       sag=sag, angles=results, at_zero=at_zero, with_3d=with_3d, width=width, times=times)
+                       sag=sag, angles=results, at_zero=at_zero, with_3d=with_3d, width=width, times=times,
+                       assembly=asm, state_at_zero=states[0])
 
 
 #: The polygons' chord sag is the interference tolerance divided by this.
