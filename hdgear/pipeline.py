@@ -24,7 +24,13 @@ from .fileio import atomic_text
 from .outdir import MANIFEST, plan_output
 from .progress import Progress
 
-__all__ = ["BuildResult", "build", "default_output_dir"]
+__all__ = ["BuildResult", "build", "default_output_dir", "draft_design", "DRAFT_ANGLES", "DRAFT_STL_LINEAR"]
+
+#: ``hdgear build --draft``: at most this many wave-generator angles, no figures, STL chord and angle at
+#: least these; every other file is made exactly as in a full build (README "Draft builds": its limits)
+DRAFT_ANGLES = 8
+DRAFT_STL_LINEAR = 0.01
+DRAFT_STL_ANGULAR_DEG = 20.0
 
 
 @dataclass
@@ -99,6 +105,15 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
                        kept=list(plan.foreign))
 
 
+def draft_design(design: Design) -> Design:
+    """``design`` with the draft profile's settings (the resolved design.toml of a draft build holds them,
+    so it rebuilds the same draft)."""
+    ex = design.export
+    return design.with_changes(check={"angles": min(design.check.angles, DRAFT_ANGLES)},
+                               export={"figures": [], "stl_linear": max(ex.stl_linear, DRAFT_STL_LINEAR),
+                                       "stl_angular_deg": max(ex.stl_angular_deg, DRAFT_STL_ANGULAR_DEG)})
+
+
 def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
                 cad_process: bool = True) -> BuildResult:
     from .solution import solve
@@ -121,9 +136,12 @@ def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Prog
     progress.done("interference" if check.interference else "no interference")
 
     from .report.figures import write_figures
-    progress.start("figures")
-    figures = list(write_figures(sol, check, tmp))
-    progress.done(f"{len(figures)} files")
+    if design.export.figures:
+        progress.start("figures")
+        figures = list(write_figures(sol, check, tmp))
+        progress.done(f"{len(figures)} files")
+    else:
+        figures = []
 
     from .mesh.formats import write_mesh_formats
     progress.start("solids and files")

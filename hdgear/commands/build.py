@@ -25,6 +25,10 @@ def add_arguments(p) -> None:
     p.add_argument("--angles", type=int, metavar="N",
                    help="wave-generator angles checked over one mesh period (default: design's check.angles)")
     p.add_argument("--no-3d", action="store_true", help="skip the manifold3d check (2D check only)")
+    p.add_argument("--draft", action="store_true",
+                   help="a quick build while iterating on a design: at most 8 wave-generator angles, no figures, "
+                        "STL at a 10 µm chord and 20° angle; STEP, DXF, CSV and the report as in a full build "
+                        "(README: Draft builds)")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="plain log lines, one per stage, instead of the live progress display")
     p.add_argument("-v", "--verbose", action="store_true", help="detail lines and tracebacks on errors")
@@ -32,16 +36,18 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from ..design import check_angles, load_design
-    from ..pipeline import build
+    from ..pipeline import build, draft_design
     from ..progress import Progress
     from . import out, safe_text
 
     design = load_design(args.design)
     if args.angles is not None:
         check_angles("--angles", args.angles)
+    if args.draft:
+        design = draft_design(design)
     progress = Progress(quiet=args.quiet, verbose=args.verbose)
     print(f"hdgear build: {safe_text(design.name)} (m = {design.gear.module} mm, "
-          f"{design.gear.z_flex}/{design.gear.z_circ} teeth)", file=sys.stderr)
+          f"{design.gear.z_flex}/{design.gear.z_circ} teeth)" + (", draft" if args.draft else ""), file=sys.stderr)
     result = build(design, args.output, angles=args.angles, with_3d=not args.no_3d, progress=progress,
                    force=args.force)
     out(summary(result))
