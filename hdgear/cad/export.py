@@ -132,9 +132,22 @@ def _location(place) -> TopLoc_Location:
     return TopLoc_Location(t)
 
 
-def write_assembly_step(parts: dict[str, Part], solution, path: Path, name: str = "harmonic_drive") -> Path:
-    """The three parts in place as an assembly of named, coloured components."""
+def write_assembly_step(parts: dict[str, Part], solution, path: Path, name: str = "harmonic_drive",
+                        part_files: dict[str, Path] | None = None) -> Path:
+    """The three parts in place as an assembly of named, coloured components.
+
+    With ``part_files`` (name → the part's STEP file, as :func:`write_step` wrote it) the assembly is
+    composed from those files' translations (:mod:`.step_assembly`) instead of translating the parts
+    again; without, or if a file is not in the expected form, OCC translates the assembly itself.
+    """
     where = placements(solution)
+    if part_files is not None:
+        from .step_assembly import StepFormatError, compose_assembly
+        try:
+            return _atomic(path, lambda tmp: compose_assembly({k: part_files[k] for k in parts}, where, tmp, name))
+        except StepFormatError as err:
+            from ..progress import logger
+            logger.warning("assembly.step translated again: a part file is not in the expected form (%s)", err)
 
     def write(tmp: Path) -> None:
         doc, tool, ctool = _document()
@@ -581,7 +594,8 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
         files[f"{name}.step"] = write_step(part, out_dir / f"{name}.step")
         step(f"STEP {name}", t0)
     t0 = time.perf_counter()
-    files["assembly.step"] = write_assembly_step(parts, solution, out_dir / "assembly.step")
+    files["assembly.step"] = write_assembly_step(parts, solution, out_dir / "assembly.step",
+                                                 part_files={k: files[f"{k}.step"] for k in parts})
     step("STEP assembly", t0)
     triangles = {}
     for name, part in parts.items():
