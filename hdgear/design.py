@@ -108,10 +108,16 @@ class CircularSplineParams:
 
 @dataclass(frozen=True)
 class WaveParams:
-    shape: str = _f("ellipse", "", "wave-generator shape (the paper's perimeter-preserving ellipse)",
-                    choices=("ellipse",))
+    shape: str = _f("ellipse", "", "wave-generator shape: ellipse (the paper's perimeter-preserving ellipse as "
+                    "the neutral curve), cosine (w0·cos 2φ on the neutral circle) or cam (an elliptical cam "
+                    "under a flexible bearing)", choices=("ellipse", "cosine", "cam"))
     w0_coef: float = _f(1.03, "", "radial deformation coefficient w0* (w0 = w0*·m)")
-    bearing_section: float | None = _f(None, "mm", "radial section of the flexible bearing between plug and flexspline")
+    bearing_section: float | None = _f(None, "mm", "radial section of the flexible bearing between plug (or cam) "
+                                       "and flexspline")
+    cam_a: float | None = _f(None, "mm", "cam semi-major axis, shape = cam only: derived as r_m + w0 - "
+                             "(bearing_section + d/2); if given it must agree")
+    cam_b: float | None = _f(None, "mm", "cam semi-minor axis, shape = cam only: derived so the neutral layer "
+                             "keeps its length; if given it must agree")
     width: float | None = _f(None, "mm", "axial width of the plug")
     bore_diameter: float | None = _f(None, "mm", "plug bore diameter")
     density: float | None = _f(None, "kg/m³", "material density, for the part's mass in the report")
@@ -169,6 +175,8 @@ BOUNDS: dict[str, tuple] = {
 #: Derived circumferential backlash, as a multiple of the module (0.02·m: 7.9 µm and 0.85 arcmin on the
 #: paper's drive; the lost motion 0.04/Zc rad is the same for any module).
 DEFAULT_BACKLASH_M = 0.02
+#: A cam semi-axis given in the design file must agree with the derived one to this, mm (1 nm).
+CAM_AXIS_AGREEMENT = 1e-6
 #: Part sizes (every optional length of these tables) must stay below this many D.
 PART_SIZE_LIMIT_D = 5.0
 MAX_BOLTS = 64
@@ -223,8 +231,8 @@ class Derived:
     r_pitch_flex: float          # m·Zr/2
     r_m: float                   # undeformed neutral radius
     w0: float
-    a: float                     # ellipse semi-axes of the deformed neutral curve
-    b: float
+    a: float                     # the deformed neutral curve's radius on the major axis (r_m + w0) and
+    b: float                     # on the minor axis (the ellipse's semi-axes for shape = ellipse)
     r_root_flex: float           # r_m + d/2
     r_tip_flex: float            # r_m + d/2 + hf + ha
     r_inner_flex: float          # r_m - d/2
@@ -275,8 +283,8 @@ class Design:
         r_pitch = m * g.z_flex / 2.0
         r_m = r_pitch - hf - d / 2.0                          # eq. (3)
         w0 = self.wave.w0_coef * m
-        a = r_m + w0
-        b = (12.0 * r_m - 7.0 * a + 4.0 * math.sqrt(a * (3.0 * r_m - 2.0 * a))) / 9.0  # eq. (4)
+        from .geometry.wave import SHAPES      # local: the wave module reads the design's types
+        a, b = SHAPES[self.wave.shape].axes(self, r_m, w0)   # neutral curve on the major, minor axis
         c1, c2 = self.addendum_clearance, self.dedendum_clearance
         return Derived(
             ha=ha, hf=hf, pitch=pitch, s_half=s_half, x1=x1, y1=y1, x2=x2, y2=y2, delta=delta,
@@ -452,9 +460,9 @@ class Design:
         if dv.r_m - self.flexspline.d / 2.0 <= 0.0:
             raise self._blame(("flexspline.d", "tooth.hf_coef", "gear.module", "gear.z_flex"),
                               "the flexspline's inner radius r_m - d/2 is not positive")
-        if 3.0 * dv.r_m - 2.0 * dv.a <= 0.0 or dv.b <= 0.0:
-            raise DesignError("wave.w0_coef", self.wave.w0_coef,
-                              "deformation too large for the perimeter-preserving ellipse (eq. 4)")
+        from .geometry.wave import SHAPES
+        SHAPES[self.wave.shape].check(self)
+        self._check_cam_axes()
         if dv.w0 >= 0.25 * dv.r_m:
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"w0 = {dv.w0:.4g} mm is over a quarter of the neutral radius {dv.r_m:.4g} mm")
@@ -469,6 +477,32 @@ class Design:
         if dv.r_add_circ >= dv.r_ded_circ:
             raise DesignError("circular_spline.addendum_clearance", self.circular_spline.addendum_clearance,
                               "the circular spline's tip circle lies outside its root circle")
+
+    def cam_axes(self) -> tuple[float, float] | None:
+        """The cam's derived semi-axes (cam_a, cam_b), mm, for ``wave.shape = "cam"``; else None."""
+        if self.wave.shape != "cam":
+            return None
+        from .dimensions import bearing_section
+        q = bearing_section(self) + self.flexspline.d / 2.0
+        return self.derived.a - q, self.derived.b - q
+
+    def _check_cam_axes(self) -> None:
+        """cam_a and cam_b: only for a cam, and then equal to the derived values (they are not inputs)."""
+        w = self.wave
+        derived = self.cam_axes()
+        for k, name in enumerate(("cam_a", "cam_b")):
+            given = getattr(w, name)
+            if given is None:
+                continue
+            if derived is None:
+                raise DesignError(f"wave.{name}", given,
+                                  f"is a cam's semi-axis, only for wave.shape = \"cam\" (the shape is {w.shape!r})")
+            if abs(given - derived[k]) > CAM_AXIS_AGREEMENT:
+                raise DesignError(f"wave.{name}", given,
+                                  f"disagrees with the derived value {derived[k]:.9f} mm by "
+                                  f"{abs(given - derived[k]) * 1e6:.4g} nm (cam_a = r_m + w0 - (bearing_section"
+                                  " + d/2); cam_b keeps the neutral layer's length): omit it, or change w0_coef, "
+                                  "bearing_section or flexspline.d instead")
 
     # ---------------------------------------------------------------- TOML I/O
     @classmethod
@@ -522,6 +556,9 @@ class Design:
             addendum_clearance=self.addendum_clearance, dedendum_clearance=self.dedendum_clearance)
         if self.circular_spline.backlash_arcmin is None:      # a resolved file must not carry both
             vals["circular_spline"]["backlash"] = self.backlash
+        cam = self.cam_axes()
+        if cam is not None:
+            vals["wave"].update(cam_a=cam[0], cam_b=cam[1])
         return vals
 
     def to_toml(self, resolved: bool = False) -> str:

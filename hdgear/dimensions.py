@@ -32,7 +32,7 @@ from .errors import DesignError
 if TYPE_CHECKING:
     from .design import Design
 
-__all__ = ["placements", "resolve", "validate"]
+__all__ = ["bearing_section", "placements", "resolve", "validate"]
 
 
 #: Default material density of every part, kg/m³ (steel; flexsplines are usually alloy steel).
@@ -41,6 +41,16 @@ STEEL_DENSITY = 7850.0
 
 def _round(x: float, step: float = 0.1) -> float:
     return round(round(x / step) * step, 6)
+
+
+def bearing_section(design: "Design") -> float:
+    """The wave generator's bearing radial section as it is built, mm (default 0.06·D).
+
+    Needs no derived value: the cam wave generator's neutral curve, a derived value, depends on it.
+    """
+    wg = design.wave
+    D = design.gear.module * design.gear.z_flex
+    return _round(0.06 * D) if wg.bearing_section is None else wg.bearing_section
 
 
 def resolve(design: "Design") -> dict[str, dict[str, Any]]:
@@ -77,7 +87,7 @@ def resolve(design: "Design") -> dict[str, dict[str, Any]]:
         "density": pick(cs.density, STEEL_DENSITY),
     }
     wg_vals = {
-        "bearing_section": pick(wg.bearing_section, _round(0.06 * D)),
+        "bearing_section": bearing_section(design),
         "width": pick(wg.width, width),
         "bore_diameter": pick(wg.bore_diameter, _round(0.25 * D)),
         "density": pick(wg.density, STEEL_DENSITY),

@@ -1,7 +1,10 @@
-"""The flexspline's neutral curve and the exact rotation relation (eqs. 3 to 8, 11).
+"""The exact rotation relation (eqs. 5 to 8, 11) on the flexspline's deformed neutral curve.
 
-The deformed neutral layer is the paper's perimeter-preserving ellipse (eqs. 3
-and 4); its polar radius rho(φ) is measured from the major axis. The arc-length
+The deformed neutral layer is the curve of the design's wave generator
+(:mod:`hdgear.geometry.wave`: the paper's perimeter-preserving ellipse of eqs. 3
+and 4, a cosine deformation, or an elliptical cam's offset); its polar radius
+rho(φ) is measured from the major axis, and each shape keeps the neutral
+layer's length 2π·r_m. Nothing below depends on the shape. The arc-length
 integral of eq. (6) is computed exactly: g(φ) = sqrt(rho² + rho'²) is smooth,
 even and π-periodic, so its cosine series converges geometrically; the
 coefficients come from an FFT (sized until its last quarter is at round-off)
@@ -20,44 +23,13 @@ from ..design import Design
 from ..errors import SolverError
 from ..tolerances import TOLERANCES
 from .rootfind import newton
+from .wave import EllipseWave, WaveGenerator, wave_generator
 
 __all__ = ["EllipseNeutralCurve", "Kinematics", "MotionState"]
 
 
-@dataclass(frozen=True)
-class EllipseNeutralCurve:
-    """Polar radius rho(φ) = a·b / sqrt(a²·sin²φ + b²·cos²φ) and its derivatives (eq. 3)."""
-
-    a: float
-    b: float
-
-    def radius(self, phi, order: int = 2):
-        """rho and its first ``order`` derivatives with respect to φ, each shaped like ``phi``."""
-        phi = np.asarray(phi, dtype=float)
-        k = self.a * self.a - self.b * self.b
-        s2, c2 = np.sin(2.0 * phi), np.cos(2.0 * phi)
-        D = self.b * self.b + k * np.sin(phi) ** 2
-        D1 = k * s2
-        ab = self.a * self.b
-        rho = ab / np.sqrt(D)
-        out = [rho]
-        if order >= 1:
-            out.append(-0.5 * ab * D ** -1.5 * D1)
-        if order >= 2:
-            D2 = 2.0 * k * c2
-            out.append(ab * (0.75 * D ** -2.5 * D1 * D1 - 0.5 * D ** -1.5 * D2))
-        return out
-
-    def log_slope(self, phi):
-        """q = rho'/rho and dq/dφ, in closed form (needed for mu of eq. 5)."""
-        phi = np.asarray(phi, dtype=float)
-        k = self.a * self.a - self.b * self.b
-        D = self.b * self.b + k * np.sin(phi) ** 2
-        D1 = k * np.sin(2.0 * phi)
-        D2 = 2.0 * k * np.cos(2.0 * phi)
-        q = -0.5 * D1 / D
-        dq = -0.5 * (D2 * D - D1 * D1) / (D * D)
-        return q, dq
+#: The paper's ellipse (eqs. 3, 4); the name kept from when it was the only neutral curve.
+EllipseNeutralCurve = EllipseWave
 
 
 @dataclass(frozen=True)
@@ -86,9 +58,7 @@ class Kinematics:
 
     def __init__(self, design: Design):
         dv = design.derived
-        if design.wave.shape != "ellipse":  # validated already; kept for when other shapes come
-            raise SolverError(f"wave.shape {design.wave.shape!r} has no neutral curve")
-        self.curve = EllipseNeutralCurve(dv.a, dv.b)
+        self.curve: WaveGenerator = wave_generator(design)   # the neutral curve of [wave] shape
         self.r_m = dv.r_m
         self.z_flex = design.gear.z_flex
         self.z_circ = design.gear.z_circ
