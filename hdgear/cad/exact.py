@@ -2,16 +2,18 @@
 
 These are what the kernel's volumes are checked against: the rings are outline
 area × width (the outline's arcs integrate exactly, its curves from exact points
-1 µm apart), the cup body is a solid of revolution (Pappus), the plug is the
-inward offset of an ellipse, whose area is A − P·δ + π·δ² for an offset δ no larger
-than the smallest radius of curvature b²/a (P the perimeter, an elliptic integral).
+1 µm apart), the cup body is a solid of revolution (Pappus), the wave generator's
+part is its contour's exact area (:meth:`hdgear.geometry.wave.WaveGenerator.contour_area`:
+for a plug, the inward offset of the neutral curve, A − P·δ + π·δ² for an offset δ
+no larger than the smallest radius of curvature, P the perimeter; for a cam, π·cam_a·cam_b)
+times the width, less the bore.
 """
 
 from __future__ import annotations
 
 import math
 
-from scipy.special import ellipe
+from ..geometry.wave import EllipseWave, wave_generator
 
 __all__ = ["circular_spline_volume", "flexspline_volume", "wave_generator_volume", "ellipse_offset_area",
            "revolved_volume", "flexspline_body_profile"]
@@ -62,16 +64,11 @@ def flexspline_volume(solution) -> float:
 
 def ellipse_offset_area(a: float, b: float, delta: float) -> float:
     """Area inside the ellipse (a, b) offset inward by ``delta`` ≥ 0 (delta ≤ b²/a)."""
-    if delta > b * b / a:
-        raise ValueError("offset beyond the smallest radius of curvature: the offset curve has cusps")
-    e2 = 1.0 - (b / a) ** 2
-    perimeter = 4.0 * a * ellipe(e2)
-    return math.pi * a * b - perimeter * delta + math.pi * delta * delta
+    return EllipseWave(a, b, plug_offset=delta).contour_area()
 
 
 def wave_generator_volume(solution) -> float:
     d = solution.design
     v = d.resolved_values()["wave"]
-    delta = d.flexspline.d / 2.0 + v["bearing_section"]
-    area = ellipse_offset_area(d.derived.a, d.derived.b, delta) - math.pi * (0.5 * v["bore_diameter"]) ** 2
+    area = wave_generator(d).contour_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2
     return area * v["width"]

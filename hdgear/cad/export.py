@@ -237,12 +237,12 @@ def exact_curves(solution, name: str) -> list:
     Circular spline: every non-radial piece of the right flank of tooth space 0,
     in the gear frame (the profile's other flank pieces are its mirror images and
     rotations, matched by :func:`_exact_copy`); wave generator: the first quarter of
-    the offset neutral ellipse (the other three are its mirror images); flexspline:
-    none (its pieces are exact arcs).
+    its part's contour (the plug or the cam; the other three are its mirror images);
+    flexspline: none (its pieces are exact arcs).
     """
     from ..geometry.outline import mirror_s2
+    from ..geometry.wave import wave_generator
     from .biarc import ExactCurve
-    from .profile import ellipse_offset
     out = []
     if name == "circular_spline":
         flank = solution.flank
@@ -256,11 +256,9 @@ def exact_curves(solution, name: str) -> list:
                 return mirror_s2(X), mirror_s2(T)
             out.append(ExactCurve(label, evaluate, piece.t0, piece.t1))
     elif name == "wave_generator":
-        d = solution.design
-        off = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
-        a, b = d.derived.a, d.derived.b
-        # the offset ellipse is symmetric about both axes: quarter 0 is the exact curve of all four
-        out.append(ExactCurve("plug", lambda t: ellipse_offset(a, b, off, t), 0.0, math.pi / 2))
+        wg = wave_generator(solution.design)
+        # the contour is symmetric about both axes: quarter 0 is the exact curve of all four
+        out.append(ExactCurve(wg.contour_label, wg.contour, 0.0, math.pi / 2))
     return out
 
 
@@ -494,10 +492,10 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     Columns: ``part, segment, tooth, label, x_mm, y_mm``. The circular spline's
     flank points are the solver's exact points (``per_mm`` per mm of flank), arcs
     are sampled on the exact circle every ``max_chord`` mm at most, the wave
-    generator's contour is the exact offset ellipse. A segment's last point is the
-    next one's first (listed once, with the earlier segment).
+    generator's contour is its part's exact contour (the plug, or the cam's ellipse).
+    A segment's last point is the next one's first (listed once, with the earlier segment).
     """
-    from .profile import ellipse_offset
+    from ..geometry.wave import wave_generator
 
     def blocks():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
@@ -505,10 +503,10 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
                 pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
                 yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
-        off = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
+        wg = wave_generator(d)
         n = int(math.ceil(2 * math.pi * d.derived.a / max_chord))
         t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-        yield ("wave_generator", 0, -1, "plug"), ellipse_offset(d.derived.a, d.derived.b, off, t)[0]
+        yield ("wave_generator", 0, -1, wg.contour_label), wg.contour(t)[0]
 
     def write(tmp: Path) -> None:
         # A segment's rows share their first four fields: those are quoted once by the csv module (as

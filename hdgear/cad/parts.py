@@ -7,7 +7,8 @@ All parts stand on the gear axis (Z) with their lowest face at z = 0, mm:
   (thickness ``wall`` < d, flush with the rim's bore) up to z = cup_length, the
   diaphragm z ∈ [cup_length − diaphragm_thickness, cup_length], and the hub boss
   inside the cup with its bore and bolt holes; ring type: the toothed rim alone;
-* wave generator: the elliptical plug z ∈ [0, width] with its bore, major axis on X.
+* wave generator: the plug (shapes ellipse, cosine) or the cam plate (shape cam; its
+  flexible bearing is a bought part, not modelled) z ∈ [0, width] with its bore, major axis on X.
 
 End faces next to teeth are split per tooth into sector faces (radial lines from
 a corner of each tooth to a split circle) plus one annulus: one
@@ -240,7 +241,7 @@ def _cup_body(shell: ShellBuilder, d, v: dict, rim_top: _ToothedLayer, inner: Pr
 
 # ------------------------------------------------------------------ wave generator
 def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
-    """The wave generator's elliptical plug with its bore, z ∈ [0, width], major axis on X."""
+    """The wave generator's plug or cam plate with its bore, z ∈ [0, width], major axis on X."""
     t0 = time.perf_counter()
     d = solution.design
     prof = wave_generator_profile(solution) if profile is None else profile

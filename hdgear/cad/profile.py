@@ -12,9 +12,12 @@ one vertex), so round-off between rotated copies never opens a gap.
   Tooth space j's pieces start where its left flank leaves the tip circle.
 * flexspline (undeformed): every piece is an exact arc (the double-arc flanks,
   tip and root lands); tooth i's pieces start at its left root corner C.
-* wave generator: the deformed neutral ellipse offset inward by d/2 plus the
-  bearing section, as four fitted B-spline quarters (a Geom_OffsetCurve would be
-  exact in OCC, but DXF and most CAM have no offset curve; the fit is measured).
+* wave generator: the contour of the part the design's wave generator makes
+  (:meth:`hdgear.geometry.wave.WaveGenerator.contour`): for the ellipse and the
+  cosine shape the plug, the neutral curve offset inward by d/2 plus the bearing
+  section; for the cam the cam plate's ellipse cam_a × cam_b. Four fitted B-spline
+  quarters (a Geom_OffsetCurve would be exact in OCC, but DXF and most CAM have
+  no offset curve; the fit is measured).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..geometry.outline import mirror_s2
+from ..geometry.wave import ellipse_offset_points as ellipse_offset
+from ..geometry.wave import wave_generator
 from .fit import FittedCurve, fit_curve
 
 __all__ = ["Piece", "Profile", "circular_spline_profile", "flexspline_profile", "wave_generator_profile",
@@ -215,38 +220,33 @@ def flexspline_profile(solution) -> Profile:
 
 
 # ------------------------------------------------------------------ wave generator
-def ellipse_offset(a: float, b: float, offset: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points and unit tangents of the ellipse (a cos t, b sin t) offset by ``offset`` along its outward normal."""
-    t = np.asarray(t, float)
-    P = np.stack([a * np.cos(t), b * np.sin(t)], -1)
-    D = np.stack([-a * np.sin(t), b * np.cos(t)], -1)
-    D /= np.linalg.norm(D, axis=1, keepdims=True)
-    N = np.stack([D[:, 1], -D[:, 0]], -1)
-    return P + offset * N, D
-
-
 def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) -> Profile:
-    """The plug's outer contour: the neutral ellipse offset by −(d/2 + bearing section), four fitted quarters.
+    """The wave-generator part's outer contour, four fitted quarters.
 
-    The offset of an ellipse is not an ellipse; each quarter is fitted to the exact
-    offset points (:func:`ellipse_offset`) and its deviation measured.
+    The part follows ``[wave] shape``: the plug (the neutral curve offset by −(d/2 +
+    bearing section); the offset of an ellipse is not an ellipse) or the cam plate (the
+    ellipse cam_a × cam_b). Each quarter is fitted to the exact contour points
+    (:meth:`~hdgear.geometry.wave.WaveGenerator.contour`) and its deviation measured.
     """
     d = solution.design
     tol = d.export.spline_tol if tol is None else tol
     dv = d.derived
-    bearing = d.resolved_values()["wave"]["bearing_section"]
-    offset = -(d.flexspline.d / 2.0 + bearing)
+    wg = wave_generator(d)
+    offset = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
     pieces, rows = [], []
     for q in range(4):
         t0, t1 = q * np.pi / 2.0, (q + 1) * np.pi / 2.0
-        fc = fit_curve(lambda t: ellipse_offset(dv.a, dv.b, offset, t), t0, t1, tol, degree=degree,
-                       fit_samples=200, check_samples=4000)
+        fc = fit_curve(wg.contour, t0, t1, tol, degree=degree, fit_samples=200, check_samples=4000)
         pieces.append(Piece("bspline", fc.poles[0].copy(), fc.poles[-1].copy(), curve=fc,
-                            label="plug", tooth=q))
+                            label=wg.contour_label, tooth=q))
         rows.append({"quarter": q, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3})
-    # exact closure: the quarters meet on the axes at the exact offset points
+    # exact closure: the quarters meet on the axes at the exact contour points
     for p, q in zip(pieces, pieces[1:] + pieces[:1]):
         object.__setattr__(q, "start", p.end)
-    return Profile(pieces, name="wave_generator", teeth=0,
-                   report={"quarters": rows, "max_deviation_um": max(r["deviation_um"] for r in rows),
-                           "offset_mm": offset, "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3})
+    report = {"quarters": rows, "max_deviation_um": max(r["deviation_um"] for r in rows),
+              "offset_mm": offset, "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3}
+    if wg.shape != "ellipse":                    # the ellipse's report stays as it was
+        report.update(shape=wg.shape, contour=wg.contour_kind)
+        if wg.contour_axes() is not None:
+            report.update(zip(("cam_a", "cam_b"), wg.contour_axes()))
+    return Profile(pieces, name="wave_generator", teeth=0, report=report)

@@ -41,6 +41,12 @@ def run(args) -> int:
           f"{design.gear.z_flex}/{design.gear.z_circ}, ratio {design.ratio:g}")
     out(f"flexspline flank: l1 = {dv.l1:.6f} mm (convex AB), l2 = {dv.l2:.6f} mm (to C); "
           f"r_m = {dv.r_m:.6f}, a = {dv.a:.6f}, b = {dv.b:.6f} mm")
+    if design.wave.shape != "ellipse":        # a, b above are then the neutral curve's radii on the axes
+        line = f"wave generator: {design.wave.shape}, neutral curve 2π·r_m long, a and b its radii on the axes"
+        cam = design.cam_axes()
+        if cam is not None:
+            line += f"; cam_a = {cam[0]:.6f}, cam_b = {cam[1]:.6f} mm"
+        out(line)
     out()
     out(f"{'curve':>5} {'arc':>8} {'region':>6} {'roots':>6} {'s from':>9} {'s to':>9} "
           f"{'phi min':>10} {'phi max':>10} {'|f| max':>9}")

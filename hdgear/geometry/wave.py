@@ -479,27 +479,39 @@ class CamWave(WaveGenerator):
         y2 = -B * s * f + B * c * q * dkap
         return x, y, x1, y1, x2, y2
 
-    def _angle(self, t):
-        """The polar angle of P(t), continuous in t (P lies within 90° of the direction t)."""
-        x, y = self._point(t)[:2]
-        c, s = np.cos(t), np.sin(t)
-        return t + np.arctan2(-x * s + y * c, x * c + y * s)
-
-    def _dangle(self, t):
+    def _angle_and_rate(self, t):
+        """The polar angle of P(t), continuous in t (P lies within 90° of the direction t), and dφ/dt."""
         x, y, x1, y1 = self._point(t)[:4]
-        return (x * y1 - y * x1) / (x * x + y * y)
+        c, s = np.cos(t), np.sin(t)
+        return t + np.arctan2(-x * s + y * c, x * c + y * s), (x * y1 - y * x1) / (x * x + y * y)
 
     def parameter(self, phi) -> np.ndarray:
-        """The ellipse parameter t whose offset point lies at polar angle φ (Newton's method)."""
+        """The ellipse parameter t whose offset point lies at polar angle φ (Newton's method, checked).
+
+        The last call's answer is kept: the kinematics asks for rho and for q = rho'/rho at the same φ.
+        """
         phi = np.asarray(phi, dtype=float)
+        cached = self.__dict__.get("_last")
+        if cached is not None and cached[0].shape == phi.shape and np.array_equal(cached[0], phi):
+            return cached[1]
         flat = phi.reshape(-1)
         A, B = self.cam_a, self.cam_b
         c, s = np.cos(flat), np.sin(flat)
-        t0 = flat + np.arctan2((A - B) * s * c, B * c * c + A * s * s)   # the cam ellipse's own t(φ)
-        t = newton(self._angle, self._dangle, flat, t0, what="cam neutral curve: parameter of φ",
-                   ftol=TOLERANCES.rotation_inverse * max(1.0, float(np.abs(flat).max(initial=0.0))))
-        t = t - (self._angle(t) - flat) / self._dangle(t)    # one more step: to round-off
-        return t.reshape(phi.shape)
+        t = flat + np.arctan2((A - B) * s * c, B * c * c + A * s * s)   # the cam ellipse's own t(φ)
+        ftol = 4.0 * np.finfo(float).eps * max(1.0, float(np.abs(flat).max(initial=0.0)))
+        for _ in range(30):
+            angle, rate = self._angle_and_rate(t)
+            r = angle - flat
+            t = t - r / rate
+            if np.all(np.abs(r) <= 1e-9):      # quadratic: the step just taken brought r to round-off
+                break
+        angle, _ = self._angle_and_rate(t)
+        worst = float(np.abs(angle - flat).max(initial=0.0))
+        if worst > ftol:
+            raise SolverError(f"cam neutral curve: the parameter of φ did not converge (|residual| {worst:.3g} rad)")
+        t = t.reshape(phi.shape)
+        object.__setattr__(self, "_last", (phi.copy(), t))
+        return t
 
     def radius(self, phi, order: int = 2):
         t = self.parameter(phi)
