@@ -299,7 +299,22 @@ def test_wave_generator_part_is_a_valid_solid_watertight_stl_and_closed_dxf(coar
         r0, w = (dv.a + dv.b) / 2, (dv.a - dv.b) / 2
         area = math.pi * (r0 ** 2 + w ** 2 / 2) - 2 * math.pi * dv.r_m * delta + math.pi * delta ** 2
     exact = (area - math.pi * v["bore_diameter"] ** 2 / 4) * v["width"]
-    assert props.Mass() == pytest.approx(exact, rel=1e-5)
+    # the cam plate is exact (elliptical edges); the plug's contour is fitted within spline_tol
+    assert props.Mass() == pytest.approx(exact, rel=1e-8 if d.wave.shape == "cam" else 1e-5)
+    if d.wave.shape == "cam":
+        from OCP.BRepAdaptor import BRepAdaptor_Curve
+        from OCP.GeomAbs import GeomAbs_Ellipse
+        from OCP.TopAbs import TopAbs_EDGE
+        from OCP.TopExp import TopExp_Explorer
+        from OCP.TopoDS import TopoDS
+        radii, exp = [], TopExp_Explorer(shape, TopAbs_EDGE)
+        while exp.More():
+            c = BRepAdaptor_Curve(TopoDS.Edge_s(exp.Current()))
+            if c.GetType() == GeomAbs_Ellipse:
+                radii.append((c.Ellipse().MajorRadius(), c.Ellipse().MinorRadius()))
+            exp.Next()
+        assert len(radii) >= 8                                     # four quarters, top and bottom
+        np.testing.assert_allclose(radii, [d.cam_axes()] * len(radii), atol=1e-9)
     assert part.exact_volume == pytest.approx(exact, rel=1e-12)
     write_stl(part, tmp_path / "wg.stl", d.export.stl_linear, d.export.stl_angular_deg)
     mesh = trimesh.load_mesh(tmp_path / "wg.stl")
@@ -321,6 +336,14 @@ def test_wave_generator_part_is_a_valid_solid_watertight_stl_and_closed_dxf(coar
                               dv.b - d.flexspline.d / 2 - v["bearing_section"]))
     assert r.max() == pytest.approx(r_major, abs=1e-3) and r.min() == pytest.approx(r_minor, abs=1e-3)
     assert part.profile.pieces[0].label == ("cam" if d.wave.shape == "cam" else "plug")
+    if d.wave.shape == "cam":             # dxf = "splines" writes the cam as four exact ELLIPSE entities
+        outline = dxf_outline(part.profile, "splines")
+        write_dxf(tmp_path / "wg-splines.dxf", part.profile, [], outline=outline)
+        ents = list(ezdxf.readfile(tmp_path / "wg-splines.dxf").modelspace())
+        assert [e.dxftype() for e in ents] == ["ELLIPSE"] * 4
+        A, B = d.cam_axes()
+        P = np.array([(p.x, p.y) for e in ents for p in e.flattening(1e-4)])
+        assert np.abs((P[:, 0] / A) ** 2 + (P[:, 1] / B) ** 2 - 1).max() < 1e-13
 
 
 @pytest.mark.parametrize("shape", ["cam", pytest.param("cosine", marks=pytest.mark.full)])

@@ -220,6 +220,16 @@ def _dxf_profile(msp, profile: Profile, layer: str) -> None:
             run.append(piece)
             continue
         flush()
+        if piece.kind == "ellipse":                 # DXF ellipses run counter-clockwise, as arcs do
+            a, b = piece.axes
+            t0, t1 = piece.param(piece.start), piece.param(piece.end)
+            if not piece.ccw:
+                t0, t1 = t1, t0
+            major, ratio = ((a, 0.0, 0.0), b / a) if a >= b else ((0.0, b, 0.0), a / b)
+            shift = 0.0 if a >= b else -0.5 * math.pi      # the parameter is measured from the major axis
+            msp.add_ellipse((*map(float, piece.center), 0.0), major_axis=major, ratio=ratio,
+                            start_param=t0 + shift, end_param=t1 + shift, dxfattribs=attribs)
+            continue
         fc = piece.curve
         msp.add_open_spline([tuple(p) for p in fc.poles], degree=fc.degree, knots=list(fc.knots),
                             dxfattribs=attribs)
@@ -278,9 +288,7 @@ def _exact_copy(piece, fits: list) -> tuple:
     (1e-7 mm) and start tangent (the B-spline's end tangents are the exact ones)
     under a rotation or a mirror about the axis, run forward or reversed.
     """
-    poles = piece.curve.poles
-    tp = poles[1] - poles[0]
-    tp = tp / math.hypot(*tp)
+    tp = piece.start_tangent()
     for curve, fit in fits:
         if curve.label != piece.label:
             continue
@@ -372,10 +380,13 @@ def dxf_outline(profile: Profile, mode: str = "arcs", exact: list | None = None,
         An unknown mode.
     """
     if mode == "splines":
+        curves = ("bspline", "ellipse")
         n_spline = sum(p.kind == "bspline" for p in profile.pieces)
-        runs = 1 if n_spline == 0 else sum(1 for k, p in enumerate(profile.pieces) if p.kind != "bspline"
-                                           and (k == 0 or profile.pieces[k - 1].kind == "bspline"))
-        counts = {k: n for k, n in (("LWPOLYLINE", runs), ("SPLINE", n_spline)) if n}
+        n_ellipse = sum(p.kind == "ellipse" for p in profile.pieces)
+        runs = 1 if n_spline + n_ellipse == 0 else sum(
+            1 for k, p in enumerate(profile.pieces)
+            if p.kind not in curves and (k == 0 or profile.pieces[k - 1].kind in curves))
+        counts = {k: n for k, n in (("LWPOLYLINE", runs), ("SPLINE", n_spline), ("ELLIPSE", n_ellipse)) if n}
         return [("SPLINES",)], {"mode": "splines", "entities": counts,
                                 "max_deviation_um": float(profile.report.get("max_deviation_um", 0.0))}
     if mode != "arcs":
@@ -383,7 +394,7 @@ def dxf_outline(profile: Profile, mode: str = "arcs", exact: list | None = None,
     if tol is None:
         from ..tolerances import TOLERANCES
         tol = TOLERANCES.spline_fit
-    need = {p.label for p in profile.pieces if p.kind == "bspline"}
+    need = {p.label for p in profile.pieces if p.kind in ("bspline", "ellipse")}
     fits = [(c, c.fit(tol)) for c in (exact or []) if c.label in need]
     arrays = {id(f): _chain_arrays(f) for _, f in fits}
     entities: list[tuple] = []

@@ -15,9 +15,9 @@ one vertex), so round-off between rotated copies never opens a gap.
 * wave generator: the contour of the part the design's wave generator makes
   (:meth:`hdgear.geometry.wave.WaveGenerator.contour`): for the ellipse and the
   cosine shape the plug, the neutral curve offset inward by d/2 plus the bearing
-  section; for the cam the cam plate's ellipse cam_a × cam_b. Four fitted B-spline
-  quarters (a Geom_OffsetCurve would be exact in OCC, but DXF and most CAM have
-  no offset curve; the fit is measured).
+  section, as four fitted B-spline quarters (a Geom_OffsetCurve would be exact in
+  OCC, but DXF and most CAM have no offset curve; the fit is measured); for the cam
+  the cam plate's ellipse cam_a × cam_b, as four exact elliptical quarters.
 """
 
 from __future__ import annotations
@@ -41,10 +41,11 @@ class Piece:
 
     Attributes
     ----------
-    kind : ``"bspline"``, ``"arc"`` or ``"line"``
+    kind : ``"bspline"``, ``"arc"``, ``"line"`` or ``"ellipse"``
     start, end : ndarray (2,), mm
     curve : FittedCurve for a B-spline
     center, radius, ccw : the circle of an arc and its sense of travel
+    axes : (semi-axis along X, semi-axis along Y) of an elliptical arc about ``center``, mm
     label : what the piece is (``"flank:envelope3"``, ``"tip-land"``, …)
     tooth : tooth or tooth-space index, -1 if none
     """
@@ -58,10 +59,13 @@ class Piece:
     ccw: bool = True
     label: str = ""
     tooth: int = -1
+    axes: tuple[float, float] | None = None
 
     def transformed(self, R: np.ndarray, tooth: int | None = None) -> "Piece":
         """Under the linear map R (rotation, or a mirror, which flips an arc's sense)."""
         flip = np.linalg.det(R) < 0
+        if self.kind == "ellipse" and not np.allclose(np.abs(R), np.eye(2), rtol=0.0, atol=1e-15):
+            raise ValueError("an elliptical piece keeps its axes on X and Y: only mirrors in the axes apply")
         return replace(self, start=R @ self.start, end=R @ self.end,
                        curve=None if self.curve is None else self.curve.transformed(R),
                        center=None if self.center is None else R @ self.center,
@@ -72,11 +76,19 @@ class Piece:
         return replace(self, start=self.end, end=self.start,
                        curve=None if self.curve is None else self.curve.reversed(), ccw=not self.ccw)
 
+    def param(self, p) -> float:
+        """The ellipse parameter t of a point p = center + (a cos t, b sin t) of an elliptical piece."""
+        a, b = self.axes
+        return float(np.arctan2((p[1] - self.center[1]) / b, (p[0] - self.center[0]) / a))
+
     @property
     def sweep(self) -> float:
-        """Signed angle of an arc, rad."""
-        a0 = np.arctan2(*(self.start - self.center)[::-1])
-        a1 = np.arctan2(*(self.end - self.center)[::-1])
+        """Signed angle of an arc (of the ellipse parameter for an elliptical piece), rad."""
+        if self.kind == "ellipse":
+            a0, a1 = self.param(self.start), self.param(self.end)
+        else:
+            a0 = np.arctan2(*(self.start - self.center)[::-1])
+            a1 = np.arctan2(*(self.end - self.center)[::-1])
         d = (a1 - a0) % (2.0 * np.pi)
         if d == 0.0:
             d = 2.0 * np.pi
@@ -99,7 +111,21 @@ class Piece:
             p = self.center + self.radius * np.stack([np.cos(a), np.sin(a)], -1)
             p[0], p[-1] = self.start, self.end
             return p
+        if self.kind == "ellipse":
+            t = self.param(self.start) + u * self.sweep
+            p = self.center + np.stack([self.axes[0] * np.cos(t), self.axes[1] * np.sin(t)], -1)
+            p[0], p[-1] = self.start, self.end
+            return p
         return self.curve.spline(u)
+
+    def start_tangent(self) -> np.ndarray:
+        """Unit tangent at the start, in the sense of travel (not for lines and arcs)."""
+        if self.kind == "ellipse":
+            t = self.param(self.start)
+            v = np.array([-self.axes[0] * np.sin(t), self.axes[1] * np.cos(t)]) * (1.0 if self.ccw else -1.0)
+        else:
+            v = self.curve.poles[1] - self.curve.poles[0]
+        return v / np.hypot(*v)
 
     def length(self) -> float:
         if self.kind == "arc":
@@ -224,15 +250,18 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
     """The wave-generator part's outer contour, four fitted quarters.
 
     The part follows ``[wave] shape``: the plug (the neutral curve offset by −(d/2 +
-    bearing section); the offset of an ellipse is not an ellipse) or the cam plate (the
-    ellipse cam_a × cam_b). Each quarter is fitted to the exact contour points
-    (:meth:`~hdgear.geometry.wave.WaveGenerator.contour`) and its deviation measured.
+    bearing section); the offset of an ellipse is not an ellipse), each quarter fitted to
+    the exact contour points (:meth:`~hdgear.geometry.wave.WaveGenerator.contour`) and its
+    deviation measured; or the cam plate, whose contour is an ellipse (``contour_kind``):
+    four exact elliptical pieces, nothing fitted.
     """
     d = solution.design
     tol = d.export.spline_tol if tol is None else tol
     dv = d.derived
     wg = wave_generator(d)
     offset = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
+    if wg.contour_kind == "ellipse":
+        return _ellipse_profile(wg, offset, tol, dv)
     pieces, rows = [], []
     for q in range(4):
         t0, t1 = q * np.pi / 2.0, (q + 1) * np.pi / 2.0
@@ -250,3 +279,17 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
         if wg.contour_axes() is not None:
             report.update(zip(("cam_a", "cam_b"), wg.contour_axes()))
     return Profile(pieces, name="wave_generator", teeth=0, report=report)
+
+
+def _ellipse_profile(wg, offset: float, tol: float, dv) -> Profile:
+    """A contour that is an ellipse (the cam) as four exact elliptical quarters, nothing fitted."""
+    a, b = wg.contour_axes()
+    corners = [np.array([a, 0.0]), np.array([0.0, b]), np.array([-a, 0.0]), np.array([0.0, -b])]
+    pieces = [Piece("ellipse", corners[q], corners[(q + 1) % 4], center=np.zeros(2), axes=(a, b),
+                    label=wg.contour_label, tooth=q) for q in range(4)]
+    rows = [{"quarter": q, "poles": 0, "deviation_um": 0.0} for q in range(4)]
+    return Profile(pieces, name="wave_generator", teeth=0,
+                   report={"kind": "exact ellipse", "quarters": rows, "max_deviation_um": 0.0,
+                           "offset_mm": offset, "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3,
+                           "shape": wg.shape, "contour": wg.contour_kind, "cam_a": a, "cam_b": b})
+

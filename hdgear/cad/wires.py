@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeVertex
 from OCP.Geom import Geom_BSplineCurve, Geom_Circle
-from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
+from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Elips, gp_Pnt
 from OCP.TColgp import TColgp_Array1OfPnt
 from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
 from OCP.TopoDS import TopoDS_Edge, TopoDS_Vertex
@@ -19,7 +19,7 @@ from ..errors import KernelError
 from .fit import FittedCurve
 from .profile import Piece, Profile
 
-__all__ = ["vertex", "bspline_curve", "piece_edge", "line_edge", "circle_edge", "profile_edges"]
+__all__ = ["vertex", "bspline_curve", "piece_edge", "line_edge", "circle_edge", "ellipse_edge", "profile_edges"]
 
 _Z = gp_Dir(0.0, 0.0, 1.0)
 
@@ -64,6 +64,15 @@ def circle_edge(center, radius: float, v0: TopoDS_Vertex, v1: TopoDS_Vertex, ccw
     return _checked(BRepBuilderAPI_MakeEdge(circ, v0, v1), what)
 
 
+def ellipse_edge(center, axes: tuple[float, float], v0: TopoDS_Vertex, v1: TopoDS_Vertex, ccw: bool = True,
+                 z: float = 0.0, what: str = "an elliptical arc") -> TopoDS_Edge:
+    """Arc of the exact ellipse about ``center`` with semi-axes ``axes`` along X and Y, from v0 to v1."""
+    ax, ay = float(axes[0]), float(axes[1])
+    major = gp_Dir(1.0, 0.0, 0.0) if ax >= ay else gp_Dir(0.0, 1.0, 0.0)   # OCC wants the major radius first
+    frame = gp_Ax2(gp_Pnt(float(center[0]), float(center[1]), float(z)), _Z if ccw else gp_Dir(0, 0, -1), major)
+    return _checked(BRepBuilderAPI_MakeEdge(gp_Elips(frame, max(ax, ay), min(ax, ay)), v0, v1), what)
+
+
 def piece_edge(piece: Piece, v0: TopoDS_Vertex, v1: TopoDS_Vertex, z: float = 0.0) -> TopoDS_Edge:
     """The edge of one profile piece between two existing vertices."""
     what = piece.label or piece.kind
@@ -73,6 +82,8 @@ def piece_edge(piece: Piece, v0: TopoDS_Vertex, v1: TopoDS_Vertex, z: float = 0.
         return circle_edge(piece.center, piece.radius, v0, v1, piece.ccw, z, what)
     if piece.kind == "bspline":
         return _checked(BRepBuilderAPI_MakeEdge(bspline_curve(piece.curve, z), v0, v1, 0.0, 1.0), what)
+    if piece.kind == "ellipse":
+        return ellipse_edge(piece.center, piece.axes, v0, v1, piece.ccw, z, what)
     raise KernelError(f"unknown profile piece kind {piece.kind!r}")
 
 

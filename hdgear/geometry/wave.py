@@ -99,9 +99,9 @@ class WaveGenerator(ABC):
     shape: ClassVar[str]
     #: the part's label in profiles, DXF and CSV
     contour_label: ClassVar[str] = "plug"
-    #: what the contour is exactly, for the CAD layer: "ellipse" (a conic: contour_axes gives its
-    #: semi-axes), "offset-ellipse" or "offset-polar" (offsets of the neutral curve, no closed form in
-    #: CAD; fitted and the fit measured)
+    #: what the contour is exactly, for the CAD layer: "ellipse" (a conic, made exactly: contour_axes
+    #: gives its semi-axes), "offset-ellipse" or "offset-polar" (offsets of the neutral curve, no closed
+    #: form in CAD: fitted, and the fit measured)
     contour_kind: ClassVar[str]
     a: float
     b: float
