@@ -266,6 +266,20 @@ def test_tooth_space_contains_the_swept_flexspline_tooth(coarse_solution):
     assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
 
 
+@pytest.mark.full    # 160 teeth, 4451 angles: the paper's tooth on each new wave generator
+@pytest.mark.parametrize("shape", ["cosine", "cam"])
+def test_paper_design_tooth_space_contains_the_swept_tooth(shape):
+    sol = solve(default_design().with_changes(wave={"shape": shape}))
+    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
+    worst = 0.0
+    for p in np.radians(np.linspace(-89.0, 89.0, 4451)):            # every 0.04°
+        pts = mirror_s2(sol.flexspline_tooth_s2(p))
+        outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
+        if outside.any():
+            worst = max(worst, float(shapely.distance(bore.boundary, shapely.points(pts[outside])).max()))
+    assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
+
+
 def test_wave_generator_part_is_a_valid_solid_watertight_stl_and_closed_dxf(coarse_solution, tmp_path):
     import ezdxf
     import trimesh
