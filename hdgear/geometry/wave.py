@@ -184,7 +184,7 @@ class WaveGenerator(ABC):
         return None
 
     def _check_contour(self, design: "Design") -> None:
-        """An inward offset must stay free of cusps: the offset no larger than the smallest radius of curvature."""
+        """Refuse a part contour that cannot be made (DesignError naming the key); nothing by default."""
 
 
 # --------------------------------------------------------------------- neutral plugs
@@ -194,13 +194,17 @@ class _PlugWave(WaveGenerator):
     plug_offset: float
 
     def _check_contour(self, design: "Design") -> None:
-        phi = np.linspace(0.0, np.pi / 2.0, 2001)
-        r_min = 1.0 / self.curvature(phi).max()
+        """The plug, an inward offset, must stay free of cusps: the offset below the least radius of curvature."""
+        r_min = self._least_curvature_radius()
         if self.plug_offset >= r_min:
             raise DesignError("wave.bearing_section", _bearing(design),
                               f"the plug's contour, the neutral curve offset inward by d/2 + bearing_section "
                               f"= {self.plug_offset:.4g} mm, would have cusps (the neutral curve's smallest "
                               f"radius of curvature is {r_min:.4g} mm); use a smaller bearing_section")
+
+    def _least_curvature_radius(self) -> float:
+        phi = np.linspace(0.0, np.pi / 2.0, 2001)      # symmetric about both axes: a quarter is all
+        return float(1.0 / self.curvature(phi).max())
 
     def _offset_points(self, t) -> tuple[np.ndarray, np.ndarray]:
         """The neutral curve at φ = t offset inward by plug_offset: points and unit tangents."""
@@ -260,7 +264,10 @@ class EllipseWave(_PlugWave):
         if 3.0 * dv.r_m - 2.0 * dv.a <= 0.0 or dv.b <= 0.0:
             raise DesignError("wave.w0_coef", design.wave.w0_coef,
                               "deformation too large for the perimeter-preserving ellipse (eq. 4)")
-        # an ellipse is convex; its plug (an inward offset) is checked against b²/a where it is made
+        cls.from_design(design)._check_contour(design)        # an ellipse is convex; its plug may not be
+
+    def _least_curvature_radius(self) -> float:
+        return self.b * self.b / self.a                        # at the ends of the major axis
 
     def radius(self, phi, order: int = 2):
         phi = np.asarray(phi, dtype=float)
