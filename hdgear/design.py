@@ -379,6 +379,8 @@ class Design:
             dimensions.validate(self)
         except DesignError as err:
             raise self._derived_part_error(err) from None
+        from .geometry.wave import SHAPES
+        SHAPES[self.wave.shape].check_part(self)         # the plug or cam the part dimensions leave
 
     def _differs(self, key: str) -> bool:
         """True when ``key`` (dotted) is set to something other than the built-in default's value."""

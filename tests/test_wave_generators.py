@@ -225,6 +225,14 @@ def test_wave_refusals_name_the_key(changes, key, needle):
     assert err.value.parameter == key
 
 
+@pytest.mark.parametrize("shape", ["ellipse", "cosine"])
+def test_a_plug_with_cusps_is_refused(shape):
+    """d/2 + bearing_section = 30.0 mm is past the neutral curve's least radius of curvature (29.9 mm)."""
+    with pytest.raises(DesignError, match="would have cusps") as err:
+        default_design().with_changes(wave={"shape": shape, "bearing_section": 29.8, "bore_diameter": 0.1})
+    assert err.value.parameter == "wave.bearing_section"
+
+
 def test_a_cosine_too_deep_for_a_convex_curve_is_refused():
     d = default_design().with_changes(gear={"module": 1.0, "z_flex": 20, "z_circ": 22},
                                       tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0})

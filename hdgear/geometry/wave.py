@@ -124,10 +124,13 @@ class WaveGenerator(ABC):
 
     @classmethod
     def check(cls, design: "Design") -> None:
-        """Refuse a design this shape cannot make (DesignError naming the key); run by Design.validate."""
-        wg = cls.from_design(design)
-        wg._check_convex(design)
-        wg._check_contour(design)
+        """Refuse a neutral curve this shape cannot make (DesignError naming the key); run by Design.validate."""
+        cls.from_design(design)._check_convex(design)
+
+    @classmethod
+    def check_part(cls, design: "Design") -> None:
+        """Refuse a part this shape cannot make; run by Design.validate after the part dimensions' checks."""
+        cls.from_design(design)._check_contour(design)
 
     # ------------------------------------------------------------- neutral curve
     @abstractmethod
@@ -264,7 +267,7 @@ class EllipseWave(_PlugWave):
         if 3.0 * dv.r_m - 2.0 * dv.a <= 0.0 or dv.b <= 0.0:
             raise DesignError("wave.w0_coef", design.wave.w0_coef,
                               "deformation too large for the perimeter-preserving ellipse (eq. 4)")
-        cls.from_design(design)._check_contour(design)        # an ellipse is convex; its plug may not be
+        # an ellipse is convex; its plug may not be (check_part)
 
     def _least_curvature_radius(self) -> float:
         return self.b * self.b / self.a                        # at the ends of the major axis
@@ -375,7 +378,6 @@ class CosineWave(_PlugWave):
                               f"the cosine neutral curve is not convex at the minor axis: its amplitude "
                               f"w = {wg.w:.4g} mm must stay below r0/5 = {wg.r0 / 5:.4g} mm (r0 its mean "
                               f"radius); lower w0_coef")
-        wg._check_contour(design)
 
     def radius(self, phi, order: int = 2):
         phi = np.asarray(phi, dtype=float)
