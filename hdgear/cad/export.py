@@ -233,6 +233,16 @@ def _dxf_profile(msp, profile: Profile, layer: str) -> None:
             run.append(piece)
             continue
         flush()
+        if piece.kind == "ellipse":                 # DXF ellipses run counter-clockwise, as arcs do
+            a, b = piece.axes
+            t0, t1 = piece.param(piece.start), piece.param(piece.end)
+            if not piece.ccw:
+                t0, t1 = t1, t0
+            major, ratio = ((a, 0.0, 0.0), b / a) if a >= b else ((0.0, b, 0.0), a / b)
+            shift = 0.0 if a >= b else -0.5 * math.pi      # the parameter is measured from the major axis
+            msp.add_ellipse((*map(float, piece.center), 0.0), major_axis=major, ratio=ratio,
+                            start_param=t0 + shift, end_param=t1 + shift, dxfattribs=attribs)
+            continue
         fc = piece.curve
         msp.add_open_spline([tuple(p) for p in fc.poles], degree=fc.degree, knots=list(fc.knots),
                             dxfattribs=attribs)
@@ -250,12 +260,12 @@ def exact_curves(solution, name: str) -> list:
     Circular spline: every non-radial piece of the right flank of tooth space 0,
     in the gear frame (the profile's other flank pieces are its mirror images and
     rotations, matched by :func:`_exact_copy`); wave generator: the first quarter of
-    the offset neutral ellipse (the other three are its mirror images); flexspline:
-    none (its pieces are exact arcs).
+    its part's contour (the plug or the cam; the other three are its mirror images);
+    flexspline: none (its pieces are exact arcs).
     """
     from ..geometry.outline import mirror_s2
+    from ..geometry.wave import wave_generator
     from .biarc import ExactCurve
-    from .profile import ellipse_offset
     out = []
     if name == "circular_spline":
         flank = solution.flank
@@ -269,11 +279,9 @@ def exact_curves(solution, name: str) -> list:
                 return mirror_s2(X), mirror_s2(T)
             out.append(ExactCurve(label, evaluate, piece.t0, piece.t1))
     elif name == "wave_generator":
-        d = solution.design
-        off = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
-        a, b = d.derived.a, d.derived.b
-        # the offset ellipse is symmetric about both axes: quarter 0 is the exact curve of all four
-        out.append(ExactCurve("plug", lambda t: ellipse_offset(a, b, off, t), 0.0, math.pi / 2))
+        wg = wave_generator(solution.design)
+        # the contour is symmetric about both axes: quarter 0 is the exact curve of all four
+        out.append(ExactCurve(wg.contour_label, wg.contour, 0.0, math.pi / 2))
     return out
 
 
@@ -293,9 +301,7 @@ def _exact_copy(piece, fits: list) -> tuple:
     (1e-7 mm) and start tangent (the B-spline's end tangents are the exact ones)
     under a rotation or a mirror about the axis, run forward or reversed.
     """
-    poles = piece.curve.poles
-    tp = poles[1] - poles[0]
-    tp = tp / math.hypot(*tp)
+    tp = piece.start_tangent()
     for curve, fit in fits:
         if curve.label != piece.label:
             continue
@@ -387,10 +393,13 @@ def dxf_outline(profile: Profile, mode: str = "arcs", exact: list | None = None,
         An unknown mode.
     """
     if mode == "splines":
+        curves = ("bspline", "ellipse")
         n_spline = sum(p.kind == "bspline" for p in profile.pieces)
-        runs = 1 if n_spline == 0 else sum(1 for k, p in enumerate(profile.pieces) if p.kind != "bspline"
-                                           and (k == 0 or profile.pieces[k - 1].kind == "bspline"))
-        counts = {k: n for k, n in (("LWPOLYLINE", runs), ("SPLINE", n_spline)) if n}
+        n_ellipse = sum(p.kind == "ellipse" for p in profile.pieces)
+        runs = 1 if n_spline + n_ellipse == 0 else sum(
+            1 for k, p in enumerate(profile.pieces)
+            if p.kind not in curves and (k == 0 or profile.pieces[k - 1].kind in curves))
+        counts = {k: n for k, n in (("LWPOLYLINE", runs), ("SPLINE", n_spline), ("ELLIPSE", n_ellipse)) if n}
         return [("SPLINES",)], {"mode": "splines", "entities": counts,
                                 "max_deviation_um": float(profile.report.get("max_deviation_um", 0.0))}
     if mode != "arcs":
@@ -398,7 +407,7 @@ def dxf_outline(profile: Profile, mode: str = "arcs", exact: list | None = None,
     if tol is None:
         from ..tolerances import TOLERANCES
         tol = TOLERANCES.spline_fit
-    need = {p.label for p in profile.pieces if p.kind == "bspline"}
+    need = {p.label for p in profile.pieces if p.kind in ("bspline", "ellipse")}
     fits = [(c, c.fit(tol)) for c in (exact or []) if c.label in need]
     arrays = {id(f): _chain_arrays(f) for _, f in fits}
     entities: list[tuple] = []
@@ -507,10 +516,10 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     Columns: ``part, segment, tooth, label, x_mm, y_mm``. The circular spline's
     flank points are the solver's exact points (``per_mm`` per mm of flank), arcs
     are sampled on the exact circle every ``max_chord`` mm at most, the wave
-    generator's contour is the exact offset ellipse. A segment's last point is the
-    next one's first (listed once, with the earlier segment).
+    generator's contour is its part's exact contour (the plug, or the cam's ellipse).
+    A segment's last point is the next one's first (listed once, with the earlier segment).
     """
-    from .profile import ellipse_offset
+    from ..geometry.wave import wave_generator
 
     def blocks():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
@@ -518,10 +527,10 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
                 pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
                 yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
-        off = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
+        wg = wave_generator(d)
         n = int(math.ceil(2 * math.pi * d.derived.a / max_chord))
         t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-        yield ("wave_generator", 0, -1, "plug"), ellipse_offset(d.derived.a, d.derived.b, off, t)[0]
+        yield ("wave_generator", 0, -1, wg.contour_label), wg.contour(t)[0]
 
     def write(tmp: Path) -> None:
         # A segment's rows share their first four fields: those are quoted once by the csv module (as
