@@ -3,7 +3,9 @@
 validate → solve → analyse and check interference → figures → solids and files →
 report → resolved design copy. The solids and their files are made in a child process started
 right after the solve (:mod:`hdgear.cad.worker`): they overlap the check and the figures, and an
-interrupt ends OCC's long calls at once. Before any of it, :func:`hdgear.outdir.plan_output`
+interrupt ends OCC's long calls at once. The figures that need only the 2D check are drawn while
+the 3D check's workers run (:func:`hdgear.analysis.check.run_check`'s ``while_3d``); the one that
+shows the 3D results after them. Before any of it, :func:`hdgear.outdir.plan_output`
 checks that the output folder may be written (the user's own files are never
 replaced; see :mod:`hdgear.outdir`); everything is written into a hidden
 temporary folder and moved into place only when complete, so a failed, refused
@@ -131,17 +133,25 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
 
 def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Progress, cad) -> BuildResult:
     from .analysis.check import run_check
+    from .report.figures import FIGURES, NEEDS_3D, write_figures
+    figures: list[Path] = []
+    early = None
+    if design.export.figures:
+        def early(partial):
+            # the 2D check is done and the 3D workers run on: the figures that need only the 2D result
+            # are drawn now instead of after the wait (both stages' times add up over their two parts)
+            progress.done("2D done; figures while the 3D check runs" if with_3d else "2D done")
+            progress.start("figures")
+            figures.extend(write_figures(sol, partial, tmp, only=[s for s in FIGURES if s not in NEEDS_3D]))
+            progress.done(f"{len(figures)} files")
+            progress.start("mesh analysis and check")
     progress.start("mesh analysis and check")
-    check = run_check(sol, angles=angles, with_3d=with_3d, progress=progress)
+    check = run_check(sol, angles=angles, with_3d=with_3d, progress=progress, while_3d=early)
     progress.done("interference" if check.interference else "no interference")
-
-    from .report.figures import write_figures
     if design.export.figures:
         progress.start("figures")
-        figures = list(write_figures(sol, check, tmp))
+        figures += write_figures(sol, check, tmp, only=NEEDS_3D)
         progress.done(f"{len(figures)} files")
-    else:
-        figures = []
 
     from .mesh.formats import write_mesh_formats
     progress.start("solids and files")

@@ -251,7 +251,7 @@ def _list(teeth: list[int], limit: int = 12) -> str:
 
 def run_check(solution: Solution, angles: int | None = None, against: Solution | None = None,
               with_3d: bool = True, progress=None, workers: int | None = None,
-              sag: float | None = None) -> CheckResult:
+              sag: float | None = None, while_3d=None) -> CheckResult:
     """Check the mesh of ``solution`` over one mesh period.
 
     Parameters
@@ -275,6 +275,10 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     sag : float, optional
         Largest chord sagitta of the polygons, mm (default: the design's ``check.interference_tol``
         / 20, so that two touching polygons can show at most a tenth of the tolerance as false overlap).
+    while_3d : callable, optional
+        ``while_3d(partial)`` is called once the 2D work is done, while the 3D workers still run, with
+        a :class:`CheckResult` of the 2D results alone (``with_3d`` False, no 3D fields): the build
+        draws its figures there instead of waiting. Called without 3D too, just before returning.
 
     Returns
     -------
@@ -336,6 +340,13 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
                 progress("2D angles", k + 1, n)
         times["clearance and backlash"] = t_clear
         times["2D polygon overlap"] = t_2d
+        if while_3d is not None:
+            t = time.perf_counter()
+            while_3d(CheckResult(design=design.name, against=None if against is None else against.design.name,
+                                 z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap, sag=sag,
+                                 angles=list(results), at_zero=at_zero, with_3d=False, width=width, times={},
+                                 assembly=asm, state_at_zero=states[0]))
+            times["meanwhile (caller)"] = time.perf_counter() - t
         if pool is not None:
             t = time.perf_counter()
             inter = pool.results(progress)

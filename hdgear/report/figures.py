@@ -48,12 +48,20 @@ FIGURES = {
 _CURVE_COLORS = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:red"}
 
 
+#: the figures that show the 3D check's results; the others need only the 2D check
+NEEDS_3D = ("min_clearance_vs_theta",)
+
+
 def write_figures(solution: Solution, result: CheckResult, out_dir: Path,
-                  formats: tuple[str, ...] | None = None) -> list[Path]:
-    """Draw every figure of :data:`FIGURES` into ``out_dir`` in each of ``formats`` (default: the design's
-    ``export.figures``); returns the files written, none when ``formats`` is empty."""
+                  formats: tuple[str, ...] | None = None, only=None) -> list[Path]:
+    """Draw the figures of :data:`FIGURES` into ``out_dir`` in each of ``formats`` (default: the design's
+    ``export.figures``); returns the files written, none when ``formats`` is empty.
+
+    ``only``: the stems to draw (default all). A build draws all but :data:`NEEDS_3D` while the
+    3D check runs, from the check's 2D result, and those after it."""
     formats = tuple(solution.design.export.figures if formats is None else formats)
-    if not formats:
+    stems = [s for s in FIGURES if only is None or s in set(only)]
+    if not formats or not stems:
         return []
     out_dir = Path(out_dir)
     try:
@@ -79,8 +87,8 @@ def write_figures(solution: Solution, result: CheckResult, out_dir: Path,
         "min_clearance_vs_theta": lambda: _clearance_vs_theta(result),
     }
     written = []
-    for stem, draw in drawers.items():
-        written += save_formats(draw(), out_dir, stem, formats)
+    for stem in stems:
+        written += save_formats(drawers[stem](), out_dir, stem, formats)
     return written
 
 
