@@ -217,6 +217,10 @@ class OutputPlan:
             self.discard()
 
 
+#: what a refused build target is told to give instead
+BUILD_TARGET_HINT = "a build replaces its folder as a whole, so give a folder of its own (e.g. -o outputs/NAME)"
+
+
 def check_target(target: str | Path, hint: str) -> Path:
     """``target`` as an absolute path, refused when it is the current folder or contains it (``hint``
     says what to give instead), a symbolic link, or an existing non-folder (exit 2), or when its name
@@ -248,8 +252,7 @@ def plan_output(target: str | Path, force: bool = False) -> OutputPlan:
         cannot be written.
     """
     given = str(target)
-    target = check_target(given, "a build replaces its folder as a whole, so give a folder of its own "
-                                 "(e.g. -o outputs/NAME)")
+    target = check_target(given, BUILD_TARGET_HINT)
     foreign: list[str] = []
     if target.is_dir():
         clean_stale(target)                 # a merge killed outright leaves its folder inside

@@ -149,7 +149,7 @@ def test_dot_is_refused_before_any_numeric_library_loads(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=60)
     rc, numpy_loaded, seconds = out.stdout.split()
     assert rc == "2" and numpy_loaded == "False", out.stderr
-    assert "current folder" in out.stderr and out.stderr.count("\n") == 2   # the banner and one error line
+    assert "current folder" in out.stderr and out.stderr.count("\n") == 1   # one error line, before the banner
     assert list(tmp_path.iterdir()) == []
 
 
@@ -171,7 +171,7 @@ def test_unusable_targets_are_refused_with_exit_2(tmp_path, monkeypatch, fake, c
         arg = ""
     assert _cli("build", "-o", arg, "-q") == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and err[1].startswith("hdgear build: error: --output = ")
+    assert len(err) == 1 and err[0].startswith("hdgear build: error: --output = ")   # refused before the banner
 
 
 # ------------------------------------------------------------------------ write failures: exit 5

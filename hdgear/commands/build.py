@@ -40,6 +40,9 @@ def run(args) -> int:
     from ..progress import Progress
     from . import out, safe_text
 
+    if args.output is not None:         # a refused folder is refused at once, before the design's numerics load
+        from ..outdir import BUILD_TARGET_HINT, check_target
+        check_target(args.output, BUILD_TARGET_HINT)
     design = load_design(args.design)
     if args.angles is not None:
         check_angles("--angles", args.angles)
