@@ -343,3 +343,40 @@ def test_the_hang_of_issue_14_a_bore_far_too_fine_is_refused_at_once():
 def test_bad_contours_raise_kernel_error(points, match):
     with pytest.raises(KernelError, match=match):
         clean_contour(points, "a test contour")
+
+
+def test_an_interrupt_while_waiting_on_the_inbox_is_always_a_keyboard_interrupt():
+    """The parent waits for its children's frames on :data:`hdgear.child.Inbox` while pump threads fill
+    it. A SIGINT at any moment of that wait must surface as KeyboardInterrupt (exit 130), never as the
+    ``RuntimeError: release unlocked lock`` that queue.Queue's Python-level wait can raise when the
+    signal lands while it re-acquires its lock (seen in the fast suite; 11 of 3,000 here with
+    queue.Queue). 3,000 interrupts at staggered times, a thread putting all the while."""
+    import threading
+    from hdgear.child import Inbox
+    old = signal.signal(signal.SIGALRM, signal.default_int_handler)
+    other = 0
+    try:
+        for i in range(3000):
+            inbox, stop = Inbox(), threading.Event()
+
+            def feed(inbox=inbox, stop=stop):
+                while not stop.is_set():
+                    inbox.put(1)
+                    time.sleep(0.00005)
+            t = threading.Thread(target=feed, daemon=True)
+            t.start()
+            signal.setitimer(signal.ITIMER_REAL, 0.0005 + (i % 50) * 0.00003)
+            try:
+                while True:
+                    inbox.get(timeout=0.01)
+            except KeyboardInterrupt:
+                pass
+            except Exception:                    # noqa: BLE001 - what must never happen
+                other += 1
+            finally:
+                stop.set()
+                t.join()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert other == 0

@@ -35,7 +35,7 @@ import sys
 import threading
 from pathlib import Path
 
-from ..child import child_command, frame_sender, pump, sendable, tie_to_parent
+from ..child import Inbox, child_command, frame_sender, pump, sendable, tie_to_parent
 from ..errors import KernelError
 
 #: s: the longest the build's process waits for the child without looking at signals
@@ -51,7 +51,7 @@ class CadJob:
     def __init__(self, solution, out_dir: Path):
         payload = pickle.dumps({"solution": solution, "out_dir": str(out_dir)},
                                protocol=pickle.HIGHEST_PROTOCOL)
-        self._inbox: queue.Queue = queue.Queue()
+        self._inbox = Inbox()
         self._done = False
         self._stderr: list[bytes] = []
         self.proc = subprocess.Popen(child_command("hdgear.cad.worker", os.getpid()), stdin=subprocess.PIPE,

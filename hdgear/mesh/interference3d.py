@@ -65,7 +65,7 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
-from ..child import child_command, pump
+from ..child import Inbox, child_command, pump
 from ..errors import KernelError
 
 __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour", "MAX_VERTICES",
@@ -359,7 +359,7 @@ class IntersectionPool:
         if self.workers < 1 or not self._jobs or self._procs:
             return
         n = min(self.workers, len(self._jobs))
-        self._inbox = queue.Queue()
+        self._inbox = Inbox()
         self._share = [list(range(k, len(self._jobs), n)) for k in range(n)]
         self._started_at = time.monotonic()
         for k in range(n):
