@@ -19,13 +19,19 @@ environment (cadquery 2.8 pins OCP 7.9), so its side runs in its own venv,
 ``benchmarks/.venv-bench`` (git-ignored), created on first use with
 ``python -m venv`` and ``pip install bd_warehouse==0.4.0``.
 
-    python benchmarks/bench_cad.py [--repeat 3] [--skip-bd] [--designs wei2025,coarse,fine]
+3. The same ring by cq_gears (``RingGear``, pure Python on cadquery, run in hdgear's environment from
+   a checkout; ``cq_gears_ring.py``), in the same loop; the table puts every tool's times, volume
+   and file sizes side by side, so that the work compared is seen to be the same.
+
+    python benchmarks/bench_cad.py [--repeat 3] [--skip-bd] [--ring-only] [--cq-gears PATH]
+                                   [--designs wei2025,coarse,fine]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -36,6 +42,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 BENCH_VENV = HERE / ".venv-bench"
 BD_SCRIPT = HERE / "bd_warehouse_ring.py"
+CQG_SCRIPT = HERE / "cq_gears_ring.py"
+CQG_CHECKOUT = HERE / ".cq_gears"
 
 
 def designs():
@@ -155,60 +163,77 @@ def _timed(cmd: list[str]) -> tuple[float, dict]:
     return wall, row
 
 
-def bench_ring(repeat: int, skip_bd: bool) -> None:
+def bench_ring(repeat: int, skip_bd: bool, cq_gears: Path | None) -> None:
+    """hdgear's ring against cq_gears' and bd_warehouse's, each a fresh process, in turn, ``repeat`` times."""
     bd_py = None if skip_bd else ensure_bench_venv()
-    ours, theirs = [], []
+    runs = {"hdgear": [], "cq_gears": [], "bd_warehouse": []}
+    files = {"hdgear": ("cs.step", "cs.stl"), "cq_gears": ("cqg_ring.step", "cqg_ring.stl"),
+             "bd_warehouse": ("bd_ring.step", "bd_ring.stl")}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeat):
-            ours.append(_timed([sys.executable, str(Path(__file__).resolve()), "--cs-only", tmp]))
+            cmds = {"hdgear": [sys.executable, str(Path(__file__).resolve()), "--cs-only", tmp]}
+            if cq_gears is not None:
+                cmds["cq_gears"] = [sys.executable, str(CQG_SCRIPT), tmp, str(cq_gears)]
             if bd_py is not None:
-                theirs.append(_timed([str(bd_py), str(BD_SCRIPT), tmp]))
+                cmds["bd_warehouse"] = [str(bd_py), str(BD_SCRIPT), tmp]
+            for tool, cmd in cmds.items():
+                wall, row = _timed(cmd)
+                row["step bytes"], row["stl bytes"] = (os.path.getsize(Path(tmp) / f) for f in files[tool])
+                runs[tool].append((wall, row))
+    runs = {k: v for k, v in runs.items() if v}
     med = lambda rows, key: statistics.median(r[1][key] for r in rows)  # noqa: E731
     wall = lambda rows: statistics.median(r[0] for r in rows)  # noqa: E731
-    print(f"\n162-tooth internal ring, module 0.4, 5 mm wide → solid, STEP, STL (median of {repeat} "
-          "fresh processes each)")
-    print(f"{'':<28}{'hdgear':>12}{'bd_warehouse':>14}")
-    keys = ("import", "build", "step", "stl")
-    for k in keys:
-        b = f"{med(theirs, k):>14.3f}" if theirs else f"{'-':>14}"
-        print(f"{k + ' (s)':<28}{med(ours, k):>12.3f}{b}")
-    print(f"{'solve (s, hdgear only)':<28}{med(ours, 'solve'):>12.3f}")
-    work_ours = statistics.median(r[1]["solve"] + r[1]["build"] + r[1]["step"] + r[1]["stl"] for r in ours)
-    print(f"{'solve+build+STEP+STL (s)':<28}{work_ours:>12.3f}", end="")
-    if theirs:
-        work_theirs = statistics.median(r[1]["build"] + r[1]["step"] + r[1]["stl"] for r in theirs)
-        print(f"{work_theirs:>14.3f}")
-        print(f"{'whole process (s)':<28}{wall(ours):>12.3f}{wall(theirs):>14.3f}")
-        print(f"{'whole process, CPU (s)':<28}{med(ours, 'cpu'):>12.3f}{med(theirs, 'cpu'):>14.3f}")
-        print(f"\nratio bd_warehouse / hdgear: {work_theirs / work_ours:.2f}× for the work itself, "
-              f"{wall(theirs) / wall(ours):.2f}× for whole processes, "
-              f"{med(theirs, 'cpu') / med(ours, 'cpu'):.2f}× in CPU time (goal ≥ 4×)")
-        print(f"volumes: hdgear {med(ours, 'volume'):.2f} mm³ ({med(ours, 'triangles'):.0f} triangles), "
-              f"bd_warehouse {med(theirs, 'volume'):.2f} mm³")
-    else:
-        print(f"\n{'whole process (s)':<28}{wall(ours):>12.3f}")
+    work = lambda rows: statistics.median(  # noqa: E731
+        r[1].get("solve", 0.0) + r[1]["build"] + r[1]["step"] + r[1]["stl"] for r in rows)
+    print(f"\n162-tooth internal ring, module 0.4, 5 mm wide, outer diameter 75.6 mm → solid, STEP, STL "
+          f"(median of {repeat} fresh processes each, run in turn)")
+    print(f"{'':<30}" + "".join(f"{k:>14}" for k in runs))
+    for k in ("import", "build", "step", "stl"):
+        print(f"{k + ' (s)':<30}" + "".join(f"{med(r, k):>14.3f}" for r in runs.values()))
+    print(f"{'solve (s, hdgear only)':<30}{med(runs['hdgear'], 'solve'):>14.3f}")
+    print(f"{'solve+build+STEP+STL (s)':<30}" + "".join(f"{work(r):>14.3f}" for r in runs.values()))
+    print(f"{'whole process (s)':<30}" + "".join(f"{wall(r):>14.3f}" for r in runs.values()))
+    print(f"{'whole process, CPU (s)':<30}" + "".join(f"{med(r, 'cpu'):>14.3f}" for r in runs.values()))
+    print(f"{'volume (mm³)':<30}" + "".join(f"{med(r, 'volume'):>14.2f}" for r in runs.values()))
+    print(f"{'STEP (kB)':<30}" + "".join(f"{med(r, 'step bytes') / 1e3:>14.0f}" for r in runs.values()))
+    print(f"{'STL (kB)':<30}" + "".join(f"{med(r, 'stl bytes') / 1e3:>14.0f}" for r in runs.values()))
+    ours = runs["hdgear"]
+    for tool, goal in (("cq_gears", 1.5), ("bd_warehouse", 5.0)):
+        if tool in runs:
+            ratios = [b[0] / a[0] for a, b in zip(ours, runs[tool])]
+            print(f"{tool} / hdgear: {statistics.median(ratios):.2f}x whole process (median of the paired runs), "
+                  f"{work(runs[tool]) / work(ours):.2f}x the work itself, "
+                  f"{med(runs[tool], 'cpu') / med(ours, 'cpu'):.2f}x CPU (goal ≥ {goal:g}x)")
+        else:
+            print(f"{tool}: not run" + (" (no checkout: git clone https://github.com/meadiode/cq_gears "
+                                        "benchmarks/.cq_gears, or --cq-gears PATH)" if tool == "cq_gears" else ""))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-bd", action="store_true", help="leave out bd_warehouse")
+    ap.add_argument("--cq-gears", default=str(CQG_CHECKOUT),
+                    help="a cq_gears checkout (default benchmarks/.cq_gears; left out when missing)")
+    ap.add_argument("--ring-only", action="store_true", help="only the ring comparison")
     ap.add_argument("--designs", default="all", help="comma-separated prefixes of the design names, or all")
     ap.add_argument("--cs-only", metavar="OUT_DIR", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.cs_only:
         cs_only(args.cs_only)
         return
-    t = time.perf_counter()
-    import hdgear.cad.export  # noqa: F401  (OCP) — imports timed once, apart from the stages
-    print(f"import hdgear.cad.export (OCP): {time.perf_counter() - t:.2f} s")
-    chosen = designs()
-    if args.designs != "all":
-        pre = [p.strip() for p in args.designs.split(",")]
-        chosen = {k: v for k, v in chosen.items() if any(k.startswith(p) for p in pre)}
-    rows = [bench_design(k, v) for k, v in chosen.items()]
-    print_design_table(rows)
-    bench_ring(args.repeat, args.skip_bd)
+    cqg = Path(args.cq_gears) if (Path(args.cq_gears) / "cq_gears" / "__init__.py").is_file() else None
+    if not args.ring_only:
+        t = time.perf_counter()
+        import hdgear.cad.export  # noqa: F401  (OCP) — imports timed once, apart from the stages
+        print(f"import hdgear.cad.export (OCP): {time.perf_counter() - t:.2f} s")
+        chosen = designs()
+        if args.designs != "all":
+            pre = [p.strip() for p in args.designs.split(",")]
+            chosen = {k: v for k, v in chosen.items() if any(k.startswith(p) for p in pre)}
+        rows = [bench_design(k, v) for k, v in chosen.items()]
+        print_design_table(rows)
+    bench_ring(args.repeat, args.skip_bd, cqg)
 
 
 if __name__ == "__main__":
