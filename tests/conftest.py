@@ -30,6 +30,11 @@ SECOND = dict(  # other module, tooth numbers, arcs and deformation than the pap
 )
 
 
+#: a coarse design: module 1, 60/62 teeth (small meshes, quick to build); the tests that build files use it
+COARSE = dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
+              tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0})
+
+
 @pytest.fixture(scope="session")
 def design():
     return default_design()

@@ -20,13 +20,13 @@ from scipy.special import ellipe
 
 from hdgear.design import default_design
 from hdgear.solution import solve
+from conftest import COARSE
 
 pytest.importorskip("OCP")
 
 DESIGNS = {
     "wei2025": {},
-    "coarse": dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-                   tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0}),
+    "coarse": COARSE,
     "fine": dict(name="fine", gear={"module": 0.4, "z_flex": 200, "z_circ": 202}, flexspline={"d": 0.45}),
 }
 PARTS = ("flexspline", "circular_spline", "wave_generator")

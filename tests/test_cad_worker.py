@@ -16,9 +16,8 @@ from hdgear.cad.worker import CadJob
 from hdgear.design import default_design
 from hdgear.errors import OutputError
 from hdgear.solution import solve
+from conftest import COARSE
 
-COARSE = dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-              tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0})
 
 
 def _children(pid: int) -> list[int]:

@@ -20,13 +20,11 @@ import pytest
 from hdgear.design import default_design
 from hdgear.errors import KernelError, OutputError
 from hdgear.solution import solve
+from conftest import COARSE
 
 pytest.importorskip("OCP")
 trimesh = pytest.importorskip("trimesh")
 
-#: the same coarse design as tests/test_cad_parts.py (module 1, 60/62 teeth: a fast export)
-COARSE = dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-              tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0})
 PARTS = ("flexspline", "circular_spline", "wave_generator")
 NS = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 #: placements that move and turn every part but the flexspline (the coarse design's own are all zero)

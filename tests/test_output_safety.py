@@ -22,6 +22,7 @@ import pytest
 from hdgear import cli, pipeline
 from hdgear.design import default_design
 from hdgear.outdir import MANIFEST, foreign_entries, read_manifest
+from conftest import COARSE
 
 HDGEAR = [sys.executable, "-m", "hdgear"]
 
@@ -237,9 +238,7 @@ def test_full_disk_is_exit_5_and_the_previous_output_stays(tmp_path, mounts):
     digest = __import__("hashlib").sha256(b"previous build").hexdigest()
     (out / MANIFEST).write_text(json.dumps({"hdgear": "0", "files": {"old.txt": digest}}))
     coarse = tmp_path / "coarse.toml"          # 60 teeth: the first STEP alone is larger than the disk
-    default_design().with_changes(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-                                  tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0},
-                                  wave={"w0_coef": 1.0}).save(coarse)
+    default_design().with_changes(**COARSE).save(coarse)
     r = subprocess.run([*HDGEAR, "build", str(coarse), "-o", str(out), "--angles", "1", "--no-3d", "-q"],
                        capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert r.returncode == 5, r.stderr[-2000:]

@@ -35,11 +35,10 @@ import json
 import re
 import sys
 from pathlib import Path
+from conftest import COARSE
 
 
 DIGESTS = Path(__file__).parent / "data" / "build_digests.json"
-COARSE = dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-              tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0})
 ANGLES = 4
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 

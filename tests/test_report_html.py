@@ -31,12 +31,10 @@ import pytest
 
 from hdgear.design import default_design
 from hdgear.solution import solve
+from conftest import COARSE
 
 pytest.importorskip("OCP")
 
-#: tests/test_cad_parts.py's coarse design: module 1, 60/62 teeth (small meshes, quick to build)
-COARSE = dict(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
-              tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0}, wave={"w0_coef": 1.0})
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'"
 WINDOW = (1200, 1400)                 # CSS px = screenshot px (device scale factor 1)
 BACKGROUND = np.array([0.965, 0.969, 0.976])   # the viewer's clear colour
