@@ -20,7 +20,7 @@ from .geometry.gears import (circular_spline_outline, flexspline_outline, neutra
                              tooth_frames)
 from .geometry.neutral import Kinematics
 from .geometry.outline import Outline
-from .geometry.tooth import DoubleArcTooth
+from .geometry.tooth import ToothForm, tooth_form
 
 __all__ = ["Solution", "solve"]
 
@@ -28,7 +28,7 @@ __all__ = ["Solution", "solve"]
 @dataclass
 class Solution:
     design: Design
-    tooth: DoubleArcTooth
+    tooth: ToothForm
     kinematics: Kinematics
     envelope: Envelope
     domain: ConjugateDomain
@@ -90,7 +90,7 @@ def solve(design: Design, n_s: int = 400, n_phi: int = 721) -> Solution:
         φ grid on (−89.9°, 89.9°) used to bracket the envelope roots.
     """
     dv = design.derived
-    tooth = DoubleArcTooth.from_design(design)
+    tooth = tooth_form(design)
     kin = Kinematics(design)
     env = Envelope(tooth, kin)
     domain = env.domain(n_s=n_s, n_phi=n_phi, r_clip=dv.r_add_circ)
@@ -98,7 +98,7 @@ def solve(design: Design, n_s: int = 400, n_phi: int = 721) -> Solution:
         raise DesignError("wave.w0_coef", design.wave.w0_coef,
                           "with this deformation the envelope condition (eq. 12) has no root anywhere on "
                           "the flexspline's flank: the tooth is never conjugate to any circular spline; "
-                          "change w0_coef or the tooth's arcs (rho_a, rho_f, delta_deg)")
+                          f"change w0_coef or {tooth.shape_hint}")
     # backlash allowance j (circumferential, both ways, on the pitch circle m·Zc/2): each flank turns by
     # j / (2·r_pitch) about the axis, so every space widens by the same angle at every radius
     r_pitch_circ = design.gear.module * design.gear.z_circ / 2.0

@@ -118,20 +118,21 @@ class ClearanceEngine:
         self.asm = assembly
         self.mesh_gap = float(mesh_gap)
         tooth = assembly.fs.tooth
-        (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
+        flank = tooth.flank_arcs()         # A → C, exact arcs or the form's fitted ones
         r_c = assembly.kin.r_m
         A = tooth.A
         r_tip = float(np.hypot(A[0], A[1] + r_c))
         half = float(np.arctan2(A[0], A[1] + r_c))
         # (centre x, centre y, radius, start angle, sweep, +1 material inside / −1 outside, side)
-        # side: 0 left flank, 1 tip, 2 right flank
-        self.arcs = np.array([
-            (-cf[0], cf[1], rf, np.pi - f_C, f_C - f_B, -1.0, 0),               # left concave
-            (-ca[0], ca[1], ra, np.pi - a_A, a_A - a_B, 1.0, 0),          # left convex
-            (0.0, -r_c, r_tip, np.pi / 2 - half, 2 * half, 1.0, 1),       # tip land
-            (ca[0], ca[1], ra, a_B, a_A - a_B, 1.0, 2),                   # right convex
-            (cf[0], cf[1], rf, f_B, f_C - f_B, -1.0, 2),          # right concave
-        ])
+        # side: 0 left flank, 1 tip, 2 right flank; for the double arc: left concave, left convex,
+        # tip land, right convex, right concave
+        sweep = [a.high - a.low for a in flank]
+        inside = [1.0 if a.convex else -1.0 for a in flank]
+        self.arcs = np.array(
+            [(-a.center[0], a.center[1], a.radius, np.pi - a.high, w, sgn, 0)
+             for a, w, sgn in zip(flank[::-1], sweep[::-1], inside[::-1])]
+            + [(0.0, -r_c, r_tip, np.pi / 2 - half, 2 * half, 1.0, 1)]
+            + [(a.center[0], a.center[1], a.radius, a.low, w, sgn, 2) for a, w, sgn in zip(flank, sweep, inside)])
         C = tooth.C
         self.corners = np.array([[-C[0], C[1]], [-A[0], A[1]], [A[0], A[1]], [C[0], C[1]]])
         self.corner_side = np.array([0, 0, 2, 2])

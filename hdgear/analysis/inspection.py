@@ -460,10 +460,10 @@ class _FSTooth:
         self.r_m = float(solution.kinematics.r_m)
         self.G = np.array([0.0, -self.r_m])
         self.u = np.array([math.sin(math.pi / self.z), math.cos(math.pi / self.z)])   # space axis
-        (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
-        # right flank: convex arc angles [δ, α_a] about ca, concave [π + δ, π + α_f] about cf
-        self.arcs = [("convex arc", np.asarray(ca, float), float(ra), float(a_B), float(a_A), +1),
-                     ("concave arc", np.asarray(cf, float), float(rf), float(f_B), float(f_C), -1)]
+        # right flank, A → C: for the double arc the convex arc's angles [δ, α_a] about its centre,
+        # the concave arc's [π + δ, π + α_f]; another form's arcs as it gives them (fitted, for the involute)
+        self.arcs = [(f"{a.label} arc", np.asarray(a.center, float), float(a.radius), float(a.low), float(a.high),
+                      +1 if a.convex else -1) for a in tooth.flank_arcs()]
         self.A, self.C = np.asarray(tooth.A, float), np.asarray(tooth.C, float)
         self.r_tip = float(np.linalg.norm(self.A - self.G))
         self.r_root = float(np.linalg.norm(self.C - self.G))

@@ -10,8 +10,10 @@ one vertex), so round-off between rotated copies never opens a gap.
   deviation are the same for all); the left flank is the mirror image of the
   right one; root and tip lands are exact arcs, a radial piece an exact line.
   Tooth space j's pieces start where its left flank leaves the tip circle.
-* flexspline (undeformed): every piece is an exact arc (the double-arc flanks,
-  tip and root lands); tooth i's pieces start at its left root corner C.
+* flexspline (undeformed): every piece is an arc, the tooth form's flank arcs
+  (:meth:`hdgear.geometry.tooth.ToothForm.flank_arcs`: the double arc's are exact,
+  the involute's a biarc spline within 1 nm of it, measured) and the tip and root
+  lands; tooth i's pieces start at its left root corner C.
 * wave generator: the contour of the part the design's wave generator makes
   (:meth:`hdgear.geometry.wave.WaveGenerator.contour`): for the ellipse and the
   cosine shape the plug, the neutral curve offset inward by d/2 plus the bearing
@@ -232,7 +234,7 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
 
 # ---------------------------------------------------------------------- flexspline
 def flexspline_profile(solution) -> Profile:
-    """The undeformed flexspline's toothed outer boundary: exact arcs only, six per tooth."""
+    """The undeformed flexspline's toothed outer boundary: arcs only (six per tooth for the double arc)."""
     outline = solution.flexspline_outline()
     pieces: list[Piece] = []
     for s in outline.segments:
@@ -241,8 +243,10 @@ def flexspline_profile(solution) -> Profile:
         pieces.append(_arc(s.center, s.radius, s.start, s.end, s.sweep > 0, s.label, s.tooth))
     for p, q in zip(pieces, pieces[1:] + pieces[:1]):
         object.__setattr__(q, "start", p.end)
+    deviation = solution.tooth.arc_deviation
+    kind = "exact arcs" if deviation == 0.0 else f"arcs ({solution.tooth.profile} flanks fitted by biarcs)"
     return Profile(pieces, name="flexspline", teeth=solution.design.gear.z_flex,
-                   report={"kind": "exact arcs", "max_deviation_um": 0.0, "edges": len(pieces)})
+                   report={"kind": kind, "max_deviation_um": deviation * 1e3, "edges": len(pieces)})
 
 
 # ------------------------------------------------------------------ wave generator

@@ -12,7 +12,9 @@ which separates into functions of s and of φ, so f on an (s, φ) grid is three
 outer products. For each s the roots φ in (−90°, 90°) are bracketed on a grid and
 refined (checked) to round-off. f falls through zero at the low root (curves 1
 and 3: conjugate region I) and rises through zero at the high root (curves 2 and
-4: region II); that sign is the label. Near B (s = l1) the two roots of each arc
+4: region II); that sign is the label. "Convex arc" and "concave arc" are the
+flank's parts either side of B, s in [0, l1] and [l1, l2], for every tooth form
+(:class:`~hdgear.geometry.tooth.ToothForm`). Near B the two roots of each part
 merge in a fold; the fold points are solved exactly (f = ∂f/∂φ = 0) and end the
 branches, so the inner ends of the regions do not depend on sampling.
 """
@@ -27,7 +29,7 @@ from ..errors import SolverError
 from ..tolerances import TOLERANCES
 from .neutral import Kinematics
 from .rootfind import bracketed_roots
-from .tooth import DoubleArcTooth
+from .tooth import ToothForm
 
 __all__ = ["Envelope", "Branch", "Fold", "ConjugateDomain", "curve_absence"]
 
@@ -134,7 +136,7 @@ class ConjugateDomain:
 class Envelope:
     """Conjugate solver for one flexspline tooth and one rotation relation."""
 
-    def __init__(self, tooth: DoubleArcTooth, kinematics: Kinematics):
+    def __init__(self, tooth: ToothForm, kinematics: Kinematics):
         self.tooth = tooth
         self.kin = kinematics
 

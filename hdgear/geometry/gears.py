@@ -10,7 +10,7 @@ import numpy as np
 from .circular_spline import CircularSplineFlank
 from .neutral import Kinematics
 from .outline import Outline, Segment, arc_segment, mirror_s2, place
-from .tooth import DoubleArcTooth
+from .tooth import ToothForm
 
 __all__ = ["circular_spline_outline", "flexspline_tooth_segments", "flexspline_outline",
            "tooth_frames", "neutral_offset", "deformed_root_land_points"]
@@ -58,25 +58,25 @@ def circular_spline_outline(flank: CircularSplineFlank, z_circ: int, per_mm: flo
 
 
 # ------------------------------------------------------------------------ flexspline
-def flexspline_tooth_segments(tooth: DoubleArcTooth, r_center: float, n_arc: int = 9) -> list[Segment]:
+def flexspline_tooth_segments(tooth: ToothForm, r_center: float, n_arc: int = 9) -> list[Segment]:
     """One flexspline tooth in S1, left root corner C to right root corner C.
 
-    Flanks are exact arcs; the tip land is the arc through both A points about
-    (0, -r_center), the gear centre of the undeformed flexspline.
+    Flanks are the tooth form's arcs (:meth:`ToothForm.flank_arcs`: exact for the double
+    arc, within :attr:`ToothForm.arc_deviation` of the exact flank otherwise); the tip
+    land is the arc through both A points about (0, -r_center), the gear centre of the
+    undeformed flexspline.
     """
-    (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
-    ca, cf = np.asarray(ca), np.asarray(cf)
+    arcs = tooth.flank_arcs()
     mir = np.array([-1.0, 1.0])
-    left_concave = arc_segment(cf * mir, rf, np.pi - f_C, np.pi - f_B, n_arc, "flank:concave")
-    left_convex = arc_segment(ca * mir, ra, np.pi - a_B, np.pi - a_A, n_arc, "flank:convex")
+    left = [arc_segment(np.asarray(a.center) * mir, a.radius, np.pi - a.end, np.pi - a.start, n_arc,
+                        f"flank:{a.label}") for a in reversed(arcs)]
     A = tooth.A
     c_tip = np.array([0.0, -r_center])
     r_tip = float(np.hypot(A[0], A[1] + r_center))
     half = float(np.arctan2(A[0], A[1] + r_center))
     tip = arc_segment(c_tip, r_tip, np.pi / 2 + half, np.pi / 2 - half, 5, "tip-land")
-    right_convex = arc_segment(ca, ra, a_A, a_B, n_arc, "flank:convex")
-    right_concave = arc_segment(cf, rf, f_B, f_C, n_arc, "flank:concave")
-    segs = [left_concave, left_convex, tip, right_convex, right_concave]
+    right = [arc_segment(np.asarray(a.center), a.radius, a.start, a.end, n_arc, f"flank:{a.label}") for a in arcs]
+    segs = left + [tip] + right
     # shared junctions exactly
     for s, n in zip(segs[:-1], segs[1:]):
         n.points[0] = s.points[-1]
@@ -117,7 +117,7 @@ def neutral_offset(kin: Kinematics, theta: float, offset: float, phi: np.ndarray
     return P + offset * nrm, tan
 
 
-def flexspline_outline(tooth: DoubleArcTooth, kin: Kinematics, z_flex: int, theta: float | None = None,
+def flexspline_outline(tooth: ToothForm, kin: Kinematics, z_flex: int, theta: float | None = None,
                        n_arc: int = 9, n_land: int = 9) -> Outline:
     """The flexspline's toothed outer boundary, counter-clockwise.
 
