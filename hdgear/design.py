@@ -59,7 +59,7 @@ class GearParams:
 @dataclass(frozen=True)
 class ToothParams:
     profile: str = _f("double-arc", "", "flexspline tooth profile",
-                      choices=("double-arc",))
+                      choices=("double-arc", "involute"))
     ha_coef: float = _f(0.7, "", "addendum coefficient ha* (ha = ha*·m)")
     hf_coef: float = _f(0.9, "", "dedendum coefficient hf* (hf = hf*·m)")
     rho_a: float = _f(0.60, "mm", "radius of the convex arc AB")
@@ -70,6 +70,11 @@ class ToothParams:
     y1: float | None = _f(None, "mm", "convex arc centre offset along Y1")
     x2: float | None = _f(None, "mm", "concave arc centre offset along X1")
     y2: float | None = _f(None, "mm", "concave arc centre offset along Y1")
+    pressure_angle_deg: float | None = _f(None, "deg", "involute only: pressure angle on the pitch circle "
+                                          "(default 20)")
+    tip_fillet_coef: float | None = _f(None, "", "involute only: tip fillet radius / m (default 0, a sharp tip "
+                                       "corner)")
+    root_fillet_coef: float | None = _f(None, "", "involute only: root fillet radius / m (default 0.25)")
 
 
 @dataclass(frozen=True)
@@ -158,6 +163,9 @@ BOUNDS: dict[str, tuple] = {
     "tooth.y1": (-10.0, 10.0, False, False, "·m"),
     "tooth.x2": (-10.0, 10.0, False, False, "·m"),
     "tooth.y2": (-10.0, 10.0, False, False, "·m"),
+    "tooth.pressure_angle_deg": (10.0, 35.0, False, False, "deg"),
+    "tooth.tip_fillet_coef": (0.0, 1.0, False, False, ""),
+    "tooth.root_fillet_coef": (0.0, 1.0, True, False, ""),
     "flexspline.d": (0.0, 10.0, True, False, "·m"),
     "wave.w0_coef": (0.0, 3.0, True, False, ""),
     "circular_spline.addendum_clearance": (-2.0, 2.0, False, False, "·m"),
@@ -209,27 +217,30 @@ _SECTION_DOCS = {
 
 @dataclass(frozen=True)
 class Derived:
-    """Values computed from the primary parameters (all lengths mm, angles rad)."""
+    """Values computed from the primary parameters (all lengths mm, angles rad).
+
+    x1 … alpha_f belong to the double arc and are None for another tooth form.
+    """
 
     ha: float
     hf: float
     pitch: float                 # circular pitch π·m
-    s_half: float                # half tooth thickness on the pitch line
-    x1: float
-    y1: float
-    x2: float
-    y2: float
-    delta: float
-    Xa: float                    # convex arc centre in S1
-    Ya: float
-    Xf: float                    # concave arc centre in S1
-    Yf: float
-    alpha_a: float
-    alpha_f: float
-    l1: float
-    l2: float
+    s_half: float                # half tooth thickness on the pitch line (pitch circle, for the involute)
+    x1: float | None
+    y1: float | None
+    x2: float | None
+    y2: float | None
+    delta: float | None
+    Xa: float | None             # convex arc centre in S1
+    Ya: float | None
+    Xf: float | None             # concave arc centre in S1
+    Yf: float | None
+    alpha_a: float | None
+    alpha_f: float | None
+    l1: float                    # arc length from the tip A to B, where the flank turns concave
+    l2: float                    # arc length from A to the root corner C
     x_tip: float                 # half width of the tip land (x of A)
-    x_root: float                # x of C, where the concave arc meets the root
+    x_root: float                # x of C, where the flank meets the root
     r_pitch_flex: float          # m·Zr/2
     r_m: float                   # undeformed neutral radius
     w0: float
@@ -267,21 +278,17 @@ class Design:
         g, t, fs = self.gear, self.tooth, self.flexspline
         m = g.module
         ha, hf = t.ha_coef * m, t.hf_coef * m
-        delta = math.radians(t.delta_deg)
         pitch = math.pi * m
         s_half = pitch / (2.0 * (1.0 + t.k))
-        # B on the pitch line, tooth 1/(1+k) of the pitch there (docs/method.md §2)
-        x1 = t.x1 if t.x1 is not None else t.rho_a * math.cos(delta) - s_half
-        y1 = t.y1 if t.y1 is not None else t.rho_a * math.sin(delta)
-        x2 = t.x2 if t.x2 is not None else t.rho_f * math.cos(delta) + s_half - pitch / 2.0
-        y2 = t.y2 if t.y2 is not None else t.rho_f * math.sin(delta)
         d = fs.d
-        Xa, Ya = -x1, hf + d / 2.0 - y1                      # eq. (1)
-        Xf, Yf = pitch / 2.0 + x2, hf + d / 2.0 + y2         # eq. (2), with the lost π
-        alpha_a = math.asin((ha + y1) / t.rho_a)
-        alpha_f = math.asin((hf + y2) / t.rho_f)
-        l1 = t.rho_a * (alpha_a - delta)
-        l2 = l1 + t.rho_f * (alpha_f - delta)
+        arcs = self._double_arc_values(ha, hf, pitch, s_half) if t.profile == "double-arc" else None
+        if arcs is not None:
+            l1, l2, x_tip, x_root = (arcs[k] for k in ("l1", "l2", "x_tip", "x_root"))
+        else:
+            from .geometry.tooth import form_class   # local: the tooth forms read the design's types
+            tooth = form_class(t.profile).from_design(self)
+            l1, l2, x_tip, x_root = tooth.l1, tooth.l2, tooth.x_tip, tooth.x_root
+            arcs = dict.fromkeys(("x1", "y1", "x2", "y2", "delta", "Xa", "Ya", "Xf", "Yf", "alpha_a", "alpha_f"))
         r_pitch = m * g.z_flex / 2.0
         r_m = r_pitch - hf - d / 2.0                          # eq. (3)
         w0 = self.wave.w0_coef * m
@@ -289,16 +296,34 @@ class Design:
         a, b = SHAPES[self.wave.shape].axes(self, r_m, w0)   # neutral curve on the major, minor axis
         c1, c2 = self.addendum_clearance, self.dedendum_clearance
         return Derived(
-            ha=ha, hf=hf, pitch=pitch, s_half=s_half, x1=x1, y1=y1, x2=x2, y2=y2, delta=delta,
-            Xa=Xa, Ya=Ya, Xf=Xf, Yf=Yf, alpha_a=alpha_a, alpha_f=alpha_f, l1=l1, l2=l2,
-            x_tip=t.rho_a * math.cos(alpha_a) + Xa,
-            x_root=Xf - t.rho_f * math.cos(alpha_f),
+            ha=ha, hf=hf, pitch=pitch, s_half=s_half,
+            **{k: arcs[k] for k in ("x1", "y1", "x2", "y2", "delta", "Xa", "Ya", "Xf", "Yf", "alpha_a", "alpha_f")},
+            l1=l1, l2=l2, x_tip=x_tip, x_root=x_root,
             r_pitch_flex=r_pitch, r_m=r_m, w0=w0, a=a, b=b,
             r_root_flex=r_m + d / 2.0, r_tip_flex=r_m + d / 2.0 + hf + ha,
             r_inner_flex=r_m - d / 2.0,
             r_add_circ=a + d / 2.0 + c1,
             r_ded_circ=a + d / 2.0 + hf + ha + c2,
         )
+
+    def _double_arc_values(self, ha: float, hf: float, pitch: float, s_half: float) -> dict[str, float]:
+        """The double arc's centres, angles and lengths (docs/method.md §2)."""
+        t, d = self.tooth, self.flexspline.d
+        delta = math.radians(t.delta_deg)
+        # B on the pitch line, tooth 1/(1+k) of the pitch there (docs/method.md §2)
+        x1 = t.x1 if t.x1 is not None else t.rho_a * math.cos(delta) - s_half
+        y1 = t.y1 if t.y1 is not None else t.rho_a * math.sin(delta)
+        x2 = t.x2 if t.x2 is not None else t.rho_f * math.cos(delta) + s_half - pitch / 2.0
+        y2 = t.y2 if t.y2 is not None else t.rho_f * math.sin(delta)
+        Xa, Ya = -x1, hf + d / 2.0 - y1                      # eq. (1)
+        Xf, Yf = pitch / 2.0 + x2, hf + d / 2.0 + y2         # eq. (2), with the lost π
+        alpha_a = math.asin((ha + y1) / t.rho_a)
+        alpha_f = math.asin((hf + y2) / t.rho_f)
+        l1 = t.rho_a * (alpha_a - delta)
+        l2 = l1 + t.rho_f * (alpha_f - delta)
+        return dict(x1=x1, y1=y1, x2=x2, y2=y2, delta=delta, Xa=Xa, Ya=Ya, Xf=Xf, Yf=Yf,
+                    alpha_a=alpha_a, alpha_f=alpha_f, l1=l1, l2=l2,
+                    x_tip=t.rho_a * math.cos(alpha_a) + Xa, x_root=Xf - t.rho_f * math.cos(alpha_f))
 
     @property
     def addendum_clearance(self) -> float:
@@ -356,6 +381,7 @@ class Design:
         if cs.backlash is not None and cs.backlash_arcmin is not None:
             raise DesignError("circular_spline.backlash_arcmin", cs.backlash_arcmin,
                               "give circular_spline.backlash (mm) or backlash_arcmin, not both")
+        self._check_form_keys()
         explicit = [n for n in ("x1", "y1", "x2", "y2") if getattr(t, n) is not None]
         if explicit and len(explicit) != 4:
             missing = sorted({"x1", "y1", "x2", "y2"} - set(explicit))
@@ -416,7 +442,34 @@ class Design:
                            f"{err.reason}; this value is derived from {sources} (the file does not set it): "
                            f"set {err.parameter} explicitly or change {sources}")
 
+    def _check_form_keys(self) -> None:
+        """Refuse a key of another tooth form than ``[tooth] profile``: it would have no effect.
+
+        A key whose default is a number (the double arc's rho_a, rho_f, delta_deg) cannot be told
+        from one left out while it keeps that number; there it is ignored (and not written to the
+        resolved design).
+        """
+        from .geometry.tooth import DoubleArcTooth, form_class   # local: the forms read the design's types
+        profile = self.tooth.profile
+        for other in (DoubleArcTooth.profile, "involute"):
+            if other == profile:
+                continue
+            for name in form_class(other).keys:
+                if self._differs(f"tooth.{name}"):
+                    raise DesignError(f"tooth.{name}", getattr(self.tooth, name),
+                                      f"is a key of the {other} tooth, and [tooth] profile = {profile!r} has no "
+                                      f"use for it: remove it, or set profile = {other!r}")
+
     def _validate_geometry(self) -> None:
+        if self.tooth.profile == "double-arc":
+            self._validate_double_arc()
+        dv = self.derived            # another form's tooth is built (and refused, naming its key) here
+        if dv.r_m - self.flexspline.d / 2.0 <= 0.0:
+            raise self._blame(("flexspline.d", "tooth.hf_coef", "gear.module", "gear.z_flex"),
+                              "the flexspline's inner radius r_m - d/2 is not positive")
+        self._validate_wave()
+
+    def _validate_double_arc(self) -> None:
         t, m = self.tooth, self.gear.module
         ha, hf = t.ha_coef * m, t.hf_coef * m
         delta = math.radians(t.delta_deg)
@@ -461,9 +514,9 @@ class Design:
             raise self._blame(("tooth.rho_f", "tooth.hf_coef", "tooth.k", "tooth.delta_deg"),
                               f"the root land has negative width ({pitch - 2 * dv.x_root:.4g} mm): the "
                               "concave arcs of neighbouring teeth cross; use a smaller rho_f or hf_coef")
-        if dv.r_m - self.flexspline.d / 2.0 <= 0.0:
-            raise self._blame(("flexspline.d", "tooth.hf_coef", "gear.module", "gear.z_flex"),
-                              "the flexspline's inner radius r_m - d/2 is not positive")
+
+    def _validate_wave(self) -> None:
+        dv = self.derived
         from .geometry.wave import SHAPES
         SHAPES[self.wave.shape].check(self)
         self._check_cam_axes()
@@ -544,10 +597,14 @@ class Design:
             if resolved:
                 table.update({k: v for k, v in filled.get(section, {}).items() if table.get(k) is None})
             out[section] = {k: v for k, v in table.items() if v is not None}
+        if self.tooth.profile != "double-arc":    # the double arc's numeric defaults mean nothing here
+            from .geometry.tooth import DoubleArcTooth
+            for name in DoubleArcTooth.keys:
+                out["tooth"].pop(name, None)
         if resolved:
             dv = asdict(self.derived)
             out["derived"] = {(k + "_deg" if k in _ANGLES else k): (math.degrees(v) if k in _ANGLES else v)
-                              for k, v in dv.items()}
+                              for k, v in dv.items() if v is not None}
         return out
 
     def resolved_values(self) -> dict[str, dict[str, Any]]:
@@ -555,7 +612,11 @@ class Design:
         from . import dimensions
         dv = self.derived
         vals = dimensions.resolve(self)
-        vals.setdefault("tooth", {}).update(x1=dv.x1, y1=dv.y1, x2=dv.x2, y2=dv.y2)
+        if self.tooth.profile == "double-arc":
+            vals.setdefault("tooth", {}).update(x1=dv.x1, y1=dv.y1, x2=dv.x2, y2=dv.y2)
+        else:
+            from .geometry.involute import DEFAULTS
+            vals.setdefault("tooth", {}).update(DEFAULTS)
         vals.setdefault("circular_spline", {}).update(
             addendum_clearance=self.addendum_clearance, dedendum_clearance=self.dedendum_clearance)
         if self.circular_spline.backlash_arcmin is None:      # a resolved file must not carry both

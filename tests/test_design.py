@@ -139,7 +139,7 @@ REFUSED = [
     ("[wave]", "[wave]\nd = 0.4", "wave.d", r"belongs in \[flexspline\]"),
     ("module = 0.3958", 'module = "0.3958"', "gear.module", "must be a number"),
     ("z_flex = 160", "z_flex = 160.0", "gear.z_flex", "whole number"),
-    ('profile = "double-arc"', 'profile = "involute"', "tooth.profile", "must be one of"),
+    ('profile = "double-arc"', 'profile = "cycloid"', "tooth.profile", "must be one of"),
     ('shape = "ellipse"', 'shape = "elipse"', "wave.shape", "did you mean 'ellipse'"),
     ("w0_coef = 1.03", "w0_coef = 30.0", "wave.w0_coef", "w0"),
     ("w0_coef = 1.03", "w0_coef = -1.0", "wave.w0_coef", "must lie in"),

@@ -39,7 +39,8 @@ def run(args) -> int:
     dv = design.derived
     out(f"design {design.name}: m = {design.gear.module} mm, Zr/Zc = "
           f"{design.gear.z_flex}/{design.gear.z_circ}, ratio {design.ratio:g}")
-    out(f"flexspline flank: l1 = {dv.l1:.6f} mm (convex AB), l2 = {dv.l2:.6f} mm (to C); "
+    to_b = "convex AB" if design.tooth.profile == "double-arc" else f"{design.tooth.profile}: A to B, where it turns concave"
+    out(f"flexspline flank: l1 = {dv.l1:.6f} mm ({to_b}), l2 = {dv.l2:.6f} mm (to C); "
           f"r_m = {dv.r_m:.6f}, a = {dv.a:.6f}, b = {dv.b:.6f} mm")
     if design.wave.shape != "ellipse":        # a, b above are then the neutral curve's radii on the axes
         line = f"wave generator: {design.wave.shape}, neutral curve 2π·r_m long, a and b its radii on the axes"

@@ -241,7 +241,9 @@ class DoubleArcTooth(ToothForm):
 
 def form_class(profile: str) -> type[ToothForm]:
     """The :class:`ToothForm` subclass of ``[tooth] profile``."""
-    forms: dict[str, type[ToothForm]] = {DoubleArcTooth.profile: DoubleArcTooth}
+    from .involute import InvoluteTooth   # local: the involute module builds on this one
+    forms: dict[str, type[ToothForm]] = {DoubleArcTooth.profile: DoubleArcTooth,
+                                         InvoluteTooth.profile: InvoluteTooth}
     return forms[profile]
 
 
