@@ -27,7 +27,7 @@ def main() -> None:
     from hdgear.geometry.circular_spline import build_flank
     from hdgear.geometry.envelope import Envelope
     from hdgear.geometry.neutral import Kinematics
-    from hdgear.geometry.tooth import DoubleArcTooth
+    from hdgear.geometry.tooth import tooth_form
     t_import = time.perf_counter() - t0
 
     designs = {
@@ -37,16 +37,20 @@ def main() -> None:
         "m1 60/62": default_design().with_changes(name="coarse", gear={"module": 1.0, "z_flex": 60, "z_circ": 62},
                                                   tooth={"rho_a": 1.5, "rho_f": 1.6}, flexspline={"d": 1.0},
                                                   wave={"w0_coef": 1.0}),
+        "involute m0.5 80/82": default_design().with_changes(name="involute", gear={"module": 0.5, "z_flex": 80,
+                                                                                    "z_circ": 82},
+                                                             tooth={"profile": "involute"}, flexspline={"d": 0.5},
+                                                             wave={"w0_coef": 1.0}),
     }
     print(f"imports (numpy, scipy, hdgear): {t_import * 1e3:.0f} ms\n")
-    print(f"{'design':<18} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
+    print(f"{'design':<20} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
           f"{'CS outline':>11} {'roots':>6}   (median of {args.repeat}, ms)")
     for name, d in designs.items():
         dv = d.derived
         rows = {k: [] for k in ("kin", "dom", "flank", "total", "outline")}
         for _ in range(args.repeat):
             a = time.perf_counter()
-            tooth = DoubleArcTooth.from_design(d)
+            tooth = tooth_form(d)
             kin = Kinematics(d)
             env = Envelope(tooth, kin)
             b = time.perf_counter()
@@ -64,7 +68,7 @@ def main() -> None:
             rows["outline"].append(f - e)
         med = {k: statistics.median(v) * 1e3 for k, v in rows.items()}
         n_roots = sum(br.s.size for br in dom.branches)
-        print(f"{name:<18} {med['kin']:>10.1f} {med['dom']:>10.1f} {med['flank']:>10.1f} {med['total']:>10.1f} "
+        print(f"{name:<20} {med['kin']:>10.1f} {med['dom']:>10.1f} {med['flank']:>10.1f} {med['total']:>10.1f} "
               f"{med['outline']:>11.1f} {n_roots:>6}")
     # whole CLI process, cold, for reference
     runs = []
