@@ -206,7 +206,7 @@ _SECTIONS: dict[str, type] = {
 }
 _SECTION_DOCS = {
     "gear": "tooth numbers and module",
-    "tooth": "the flexspline's double-circular-arc tooth (docs/method.md §2)",
+    "tooth": "the flexspline's tooth: the double circular arc (docs/method.md §2) or the involute (§11)",
     "flexspline": "flexspline wall and body",
     "circular_spline": "circular spline (rigid internal gear)",
     "wave": "wave generator and deformation",
@@ -449,12 +449,12 @@ class Design:
         from one left out while it keeps that number; there it is ignored (and not written to the
         resolved design).
         """
-        from .geometry.tooth import DoubleArcTooth, form_class   # local: the forms read the design's types
+        from .geometry.tooth import forms     # local: the tooth forms read the design's types
         profile = self.tooth.profile
-        for other in (DoubleArcTooth.profile, "involute"):
+        for other, form in forms().items():
             if other == profile:
                 continue
-            for name in form_class(other).keys:
+            for name in form.keys:
                 if self._differs(f"tooth.{name}"):
                     raise DesignError(f"tooth.{name}", getattr(self.tooth, name),
                                       f"is a key of the {other} tooth, and [tooth] profile = {profile!r} has no "
@@ -615,8 +615,8 @@ class Design:
         if self.tooth.profile == "double-arc":
             vals.setdefault("tooth", {}).update(x1=dv.x1, y1=dv.y1, x2=dv.x2, y2=dv.y2)
         else:
-            from .geometry.involute import DEFAULTS
-            vals.setdefault("tooth", {}).update(DEFAULTS)
+            from .geometry.tooth import form_class
+            vals.setdefault("tooth", {}).update(form_class(self.tooth.profile).defaults)
         vals.setdefault("circular_spline", {}).update(
             addendum_clearance=self.addendum_clearance, dedendum_clearance=self.dedendum_clearance)
         if self.circular_spline.backlash_arcmin is None:      # a resolved file must not carry both

@@ -9,9 +9,10 @@ internal gear. Everything here is computed from the solved profiles, exactly:
   (envelope curves, the flexspline tip corner's path, a radial piece) in the
   paper's frame S2, whose Y2 axis is the space's axis; the left flank is its
   mirror image;
-* **flexspline** (external, undeformed, ``z_flex`` teeth): the double-arc tooth
-  of :class:`hdgear.geometry.tooth.DoubleArcTooth` on the neutral circle r_m,
-  worked in tooth 0's frame S1 with the gear centre at G = (0, −r_m); the space
+* **flexspline** (external, undeformed, ``z_flex`` teeth): the tooth form's flank
+  arcs (:meth:`hdgear.geometry.tooth.ToothForm.flank_arcs`: the double arc's two
+  exact arcs, or the involute's biarc chain within 1 nm of it) on the neutral circle
+  r_m, worked in tooth 0's frame S1 with the gear centre at G = (0, −r_m); the space
   between tooth 0 and tooth 1 has its axis at π/z_flex from tooth 0's.
 
 Pin centre
@@ -28,8 +29,8 @@ so the contact point is the root t of ρ(t) − r_p, ρ(t) = P_x(t)/T_y(t), foun
 dense exact evaluation of every flank piece, then Brent's method on the exact
 piece (points and analytic tangents, never a polyline). On the flexspline the
 flanks are circular arcs and the same condition is closed-form: the centre
-lies on the space axis at |C − Q| = ρ_a + r_p from the convex arc's centre Q
-(ρ_f − r_p from the concave arc's). The corners of the profile (tip corner,
+lies on the space axis at |C − Q| = ρ + r_p from a convex arc's centre Q
+(ρ − r_p from a concave arc's). The corners of the profile (tip corner,
 root corner, junctions of pieces) and the root land are candidates too. The
 pin is dropped into the space along its axis (outward from the bore in the
 internal gear, inward from outside on the external one) and rests at the

@@ -87,6 +87,7 @@ class InvoluteTooth(ToothForm):
 
     profile: ClassVar[str] = "involute"
     keys: ClassVar[tuple[str, ...]] = ("pressure_angle_deg", "tip_fillet_coef", "root_fillet_coef")
+    defaults: ClassVar[dict[str, float]] = DEFAULTS
     shape_hint: ClassVar[str] = "the involute (pressure_angle_deg, ha_coef, hf_coef, k)"
 
     r_m: float            # neutral radius; the gear centre G is (0, -r_m)

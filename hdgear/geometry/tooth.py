@@ -41,7 +41,7 @@ import numpy as np
 if TYPE_CHECKING:
     from ..design import Design
 
-__all__ = ["ToothForm", "FlankSpan", "FlankArc", "DoubleArcTooth", "tooth_form", "form_class"]
+__all__ = ["ToothForm", "FlankSpan", "FlankArc", "DoubleArcTooth", "tooth_form", "form_class", "forms"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,9 @@ class ToothForm(ABC):
     profile: ClassVar[str]
     #: this form's own [tooth] keys (the shared ones, ha_coef, hf_coef and k, are not listed)
     keys: ClassVar[tuple[str, ...]]
+    #: the values its keys take when a design leaves them out (written to the resolved design);
+    #: keys derived from others (the double arc's x1..y2) are filled by Design.resolved_values
+    defaults: ClassVar[dict[str, float]] = {}
     #: the keys that shape the flank, named when a design has no conjugate at all
     shape_hint: ClassVar[str]
     l1: float
@@ -239,12 +242,15 @@ class DoubleArcTooth(ToothForm):
         return convex, concave
 
 
+def forms() -> dict[str, type[ToothForm]]:
+    """Every tooth form by its ``[tooth] profile`` name."""
+    from .involute import InvoluteTooth   # local: the involute module builds on this one
+    return {DoubleArcTooth.profile: DoubleArcTooth, InvoluteTooth.profile: InvoluteTooth}
+
+
 def form_class(profile: str) -> type[ToothForm]:
     """The :class:`ToothForm` subclass of ``[tooth] profile``."""
-    from .involute import InvoluteTooth   # local: the involute module builds on this one
-    forms: dict[str, type[ToothForm]] = {DoubleArcTooth.profile: DoubleArcTooth,
-                                         InvoluteTooth.profile: InvoluteTooth}
-    return forms[profile]
+    return forms()[profile]
 
 
 def tooth_form(design: "Design") -> ToothForm:
