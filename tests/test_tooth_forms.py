@@ -341,3 +341,54 @@ def test_an_internal_involute_gear_interferes_where_the_conjugate_one_does_not()
     bad = run_check(sol, angles=4, against=plain, with_3d=False, workers=0)
     assert bad.interference, "the plain internal involute gear should interfere"
     assert bad.max_penetration > 10 * UM
+
+
+# ------------------------------------------------------------------ CAD
+def test_cad_profiles_of_the_involute(involute):
+    """The flexspline's profile is the arc chain (within 1 nm, reported), the circular spline's flank
+    is fitted within export.spline_tol."""
+    from hdgear.cad.profile import circular_spline_profile, flexspline_profile
+    fs = flexspline_profile(involute)
+    arcs = involute.tooth.flank_arcs()
+    assert len(fs.pieces) == involute.design.gear.z_flex * (2 * len(arcs) + 2)   # flanks, tip land, root land
+    assert {p.kind for p in fs.pieces} == {"arc"}
+    assert 0 < fs.report["max_deviation_um"] <= 1e-3 and "biarcs" in fs.report["kind"]
+    cs = circular_spline_profile(involute)
+    assert cs.report["max_deviation_um"] <= involute.design.export.spline_tol * 1e3
+
+
+@pytest.mark.full
+def test_involute_parts_are_valid_solids_watertight_stls_and_closed_dxfs(involute, tmp_path):
+    import ezdxf
+    import trimesh
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+    from OCP.STEPControl import STEPControl_Reader
+    from scipy.spatial import cKDTree
+
+    from hdgear.cad.export import _dxf_circles, dxf_outline, exact_curves, write_dxf, write_step, write_stl
+    from hdgear.cad.parts import circular_spline_solid, flexspline_solid
+    d = involute.design
+    for name, make in (("flexspline", flexspline_solid), ("circular_spline", circular_spline_solid)):
+        part = make(involute)
+        write_step(part, tmp_path / f"{name}.step")
+        reader = STEPControl_Reader()
+        assert int(reader.ReadFile(str(tmp_path / f"{name}.step"))) == 1
+        reader.TransferRoots()
+        shape = reader.OneShape()
+        assert BRepCheck_Analyzer(shape).IsValid()
+        props = GProp_GProps()
+        BRepGProp.VolumeProperties_s(shape, props, 1e-7, True)
+        assert props.Mass() == pytest.approx(part.exact_volume, rel=1e-6)
+        write_stl(part, tmp_path / f"{name}.stl", 0.01, 20.0)
+        mesh = trimesh.load_mesh(tmp_path / f"{name}.stl")
+        assert mesh.is_watertight and mesh.is_volume
+        outline = dxf_outline(part.profile, "arcs", exact_curves(involute, name), d.export.spline_tol)
+        write_dxf(tmp_path / f"{name}.dxf", part.profile, _dxf_circles(involute, name), outline=outline)
+        assert outline[1]["max_deviation_um"] <= d.export.spline_tol * 1e3 + 1e-6
+        ends = []
+        for e in ezdxf.readfile(tmp_path / f"{name}.dxf").modelspace().query('*[layer=="PROFILE"]'):
+            ends += [e.dxf.start, e.dxf.end] if e.dxftype() == "LINE" else [e.start_point, e.end_point]
+        xy = np.array([(p.x, p.y) for p in ends])
+        assert (np.array([len(n) for n in cKDTree(xy).query_ball_point(xy, 1e-6)]) == 2).all(), f"open {name} DXF"

@@ -189,7 +189,8 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     w = v["width"]
     r_i = d.derived.r_inner_flex
     r_o = r_i + v["wall"]                      # the cup wall's outer radius, also the split circle
-    per = 6                                     # 5 tooth pieces from the left root corner, root land
+    per = len(prof.pieces) // d.gear.z_flex     # a tooth's flank arcs and tip land from its left root
+    # corner C, then its root land: 6 for the double arc, more for a form whose flank is an arc chain
     cup = d.flexspline.type == "cup"
     L, t = v["cup_length"], v["diaphragm_thickness"]
 
