@@ -217,6 +217,31 @@ def test_tooth_space_contains_the_swept_filleted_tooth(filleted):
     assert worst < UM and tight < UM
 
 
+#: the involute on the other wave generators, a 4-tooth difference, a standard full-depth tooth, fillets
+VARIANTS = {
+    "cam": dict(wave={"shape": "cam", "w0_coef": 1.0}),
+    "cosine": dict(wave={"shape": "cosine", "w0_coef": 1.0}),
+    "80/84": dict(gear={"module": 0.5, "z_flex": 80, "z_circ": 84}, tooth={"profile": "involute", "k": 1.2},
+                  wave={"w0_coef": 2.0}),
+    "full-depth": dict(tooth={"profile": "involute", "ha_coef": 1.0, "hf_coef": 1.25, "k": 1.0,
+                              "root_fillet_coef": 0.38}, wave={"w0_coef": 1.3}),
+    "m1 fillets": dict(gear={"module": 1.0, "z_flex": 60, "z_circ": 62}, flexspline={"d": 1.0},
+                       tooth={"profile": "involute", "pressure_angle_deg": 25.0, "tip_fillet_coef": 0.15,
+                              "root_fillet_coef": 0.3}),
+}
+
+
+@pytest.mark.parametrize("variant", ["cam"] + [pytest.param(v, marks=pytest.mark.full) for v in VARIANTS if v != "cam"])
+def test_involute_variants_contain_and_touch_the_swept_tooth(variant):
+    changes = {k: dict(v) for k, v in INVOLUTE.items()}
+    for section, values in VARIANTS[variant].items():
+        changes[section].update(values)
+    sol = solve(default_design().with_changes(name="variant", **changes))
+    assert sol.domain.curves == (1, 2, 3, 4)
+    worst, tight = _containment_and_tightness(sol, n_phi=301)
+    assert worst < UM and tight < UM
+
+
 # ------------------------------------------------------------------ keys and refusals
 @pytest.mark.parametrize("tooth, key", [
     ({"profile": "involute", "rho_a": 0.7}, "tooth.rho_a"),
