@@ -53,7 +53,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from ..errors import DesignError
+from ..errors import DesignError, SolverError
 from .tooth import FlankArc, FlankSpan, ToothForm
 
 if TYPE_CHECKING:
@@ -280,7 +280,11 @@ def _arc_distance(arc: FlankArc, P: np.ndarray) -> np.ndarray:
 
 
 def _biarc_spline(tooth: InvoluteTooth, s0: float, s1: float, tol: float) -> tuple[list[FlankArc], float]:
-    """The involute on [s0, s1] as biarcs on equal spans, doubled until every exact sample is within tol."""
+    """The involute on [s0, s1] as biarcs on equal spans, doubled until every exact sample is within tol.
+
+    Returns the arcs and the largest distance measured (17 exact points per span); SolverError if
+    1024 arcs do not reach ``tol``.
+    """
     n = 2
     while True:
         knots = np.linspace(s0, s1, n + 1)
@@ -296,7 +300,9 @@ def _biarc_spline(tooth: InvoluteTooth, s0: float, s1: float, tol: float) -> tup
             dist = np.minimum(_arc_distance(pair[0], check), _arc_distance(pair[1], check))
             worst = max(worst, float(dist.max()))
             arcs += pair
-        if worst <= tol or n >= 512:
-            break
+        if worst <= tol:
+            return arcs, worst
+        if n >= 512:
+            raise SolverError(f"the involute's arc spline stays {worst * 1e6:.3g} nm from it with {2 * n} arcs "
+                              f"(tolerance {tol * 1e6:.3g} nm)")
         n *= 2
-    return arcs, worst
