@@ -3,6 +3,8 @@
 A design is a small tree of frozen dataclasses, one per TOML table. Each field
 carries its unit and meaning in ``metadata`` so that the loader, the resolved
 copy (:meth:`Design.to_toml`) and ``hdgear init`` all read from one schema.
+``[tooth] profile`` picks the tooth form (:mod:`hdgear.geometry.tooth`); a key of
+another form than the design's is refused (:meth:`Design._check_form_keys`).
 Fields whose default is ``None`` are *derived* when left out: the flexspline
 arc centres from B on the pitch line (docs/method.md §2), part dimensions from
 the gear size (:mod:`hdgear.dimensions`).

@@ -1,4 +1,4 @@
-"""The involute flexspline tooth (``[tooth] profile = "involute"``) in the local frame S1.
+"""The involute flexspline tooth (``[tooth] profile = "involute"``) in the local frame S1 (docs/method.md §11).
 
 The tooth is an external involute gear tooth on the undeformed flexspline: the
 gear centre G = (0, −r_m) in S1 (the origin O1 is on the neutral layer, r_m

@@ -2,7 +2,7 @@
 
 Origin O1 on the neutral layer, Y1 the tooth axis, X1 tangent to the neutral
 layer (docs/method.md §2). Every tooth form gives the rest of the solver the
-same things, through :class:`ToothForm`:
+same things, through :class:`ToothForm` (docs/method.md §11):
 
 * the right flank by arc length s from the tip corner A (s = 0) to the root
   corner C (s = l2): exact points, unit tangents and curvature vectors
