@@ -9,9 +9,10 @@ internal gear. Everything here is computed from the solved profiles, exactly:
   (envelope curves, the flexspline tip corner's path, a radial piece) in the
   paper's frame S2, whose Y2 axis is the space's axis; the left flank is its
   mirror image;
-* **flexspline** (external, undeformed, ``z_flex`` teeth): the double-arc tooth
-  of :class:`hdgear.geometry.tooth.DoubleArcTooth` on the neutral circle r_m,
-  worked in tooth 0's frame S1 with the gear centre at G = (0, −r_m); the space
+* **flexspline** (external, undeformed, ``z_flex`` teeth): the tooth form's flank
+  arcs (:meth:`hdgear.geometry.tooth.ToothForm.flank_arcs`: the double arc's two
+  exact arcs, or the involute's biarc chain within 1 nm of it) on the neutral circle
+  r_m, worked in tooth 0's frame S1 with the gear centre at G = (0, −r_m); the space
   between tooth 0 and tooth 1 has its axis at π/z_flex from tooth 0's.
 
 Pin centre
@@ -28,8 +29,8 @@ so the contact point is the root t of ρ(t) − r_p, ρ(t) = P_x(t)/T_y(t), foun
 dense exact evaluation of every flank piece, then Brent's method on the exact
 piece (points and analytic tangents, never a polyline). On the flexspline the
 flanks are circular arcs and the same condition is closed-form: the centre
-lies on the space axis at |C − Q| = ρ_a + r_p from the convex arc's centre Q
-(ρ_f − r_p from the concave arc's). The corners of the profile (tip corner,
+lies on the space axis at |C − Q| = ρ + r_p from a convex arc's centre Q
+(ρ − r_p from a concave arc's). The corners of the profile (tip corner,
 root corner, junctions of pieces) and the root land are candidates too. The
 pin is dropped into the space along its axis (outward from the bore in the
 internal gear, inward from outside on the external one) and rests at the
@@ -460,10 +461,10 @@ class _FSTooth:
         self.r_m = float(solution.kinematics.r_m)
         self.G = np.array([0.0, -self.r_m])
         self.u = np.array([math.sin(math.pi / self.z), math.cos(math.pi / self.z)])   # space axis
-        (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
-        # right flank: convex arc angles [δ, α_a] about ca, concave [π + δ, π + α_f] about cf
-        self.arcs = [("convex arc", np.asarray(ca, float), float(ra), float(a_B), float(a_A), +1),
-                     ("concave arc", np.asarray(cf, float), float(rf), float(f_B), float(f_C), -1)]
+        # right flank, A → C: for the double arc the convex arc's angles [δ, α_a] about its centre,
+        # the concave arc's [π + δ, π + α_f]; another form's arcs as it gives them (fitted, for the involute)
+        self.arcs = [(f"{a.label} arc", np.asarray(a.center, float), float(a.radius), float(a.low), float(a.high),
+                      +1 if a.convex else -1) for a in tooth.flank_arcs()]
         self.A, self.C = np.asarray(tooth.A, float), np.asarray(tooth.C, float)
         self.r_tip = float(np.linalg.norm(self.A - self.G))
         self.r_root = float(np.linalg.norm(self.C - self.G))
