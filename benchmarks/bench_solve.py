@@ -41,10 +41,14 @@ def main() -> None:
                                                                                     "z_circ": 82},
                                                              tooth={"profile": "involute"}, flexspline={"d": 0.5},
                                                              wave={"w0_coef": 1.0}),
+        # the paper's design on the other wave generators
+        "wei2025 cosine": default_design().with_changes(name="cosine", wave={"shape": "cosine"}),
+        "wei2025 cam": default_design().with_changes(name="cam", wave={"shape": "cam"}),
     }
     print(f"imports (numpy, scipy, hdgear): {t_import * 1e3:.0f} ms\n")
     print(f"{'design':<20} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
-          f"{'CS outline':>11} {'roots':>6}   (median of {args.repeat}, ms)")
+          f"{'CS outline':>11} {'roots':>6} {'÷ default':>10}   (median of {args.repeat}, ms)")
+    base = None
     for name, d in designs.items():
         dv = d.derived
         rows = {k: [] for k in ("kin", "dom", "flank", "total", "outline")}
@@ -68,8 +72,9 @@ def main() -> None:
             rows["outline"].append(f - e)
         med = {k: statistics.median(v) * 1e3 for k, v in rows.items()}
         n_roots = sum(br.s.size for br in dom.branches)
+        base = med["total"] if base is None else base
         print(f"{name:<20} {med['kin']:>10.1f} {med['dom']:>10.1f} {med['flank']:>10.1f} {med['total']:>10.1f} "
-              f"{med['outline']:>11.1f} {n_roots:>6}")
+              f"{med['outline']:>11.1f} {n_roots:>6} {med['total'] / base:>9.2f}x")
     # whole CLI process, cold, for reference
     runs = []
     for _ in range(3):
@@ -78,7 +83,8 @@ def main() -> None:
                        stdout=subprocess.DEVNULL)
         runs.append(time.perf_counter() - a)
     print(f"\n`hdgear conjugate --json`, whole process (median of 3): {statistics.median(runs) * 1e3:.0f} ms")
-    print("goal: solve < 100 ms for the default design; an existing open-source tool: ~4.7 s")
+    print("goals: solve < 100 ms for the default design (an existing open-source tool: ~4.7 s); every tooth form "
+          "and wave generator within 3x of the default design's solve")
 
 
 if __name__ == "__main__":
