@@ -36,8 +36,10 @@ def design_template(design: Design, name: str | None = None, origin: str | None 
                 meaning += (" (any of " if many else " (one of ") + ", ".join(repr(c) for c in choices) + ")"
             if value is None:
                 derived = resolved.get(section, {}).get(f.name)
-                shown = "" if derived is None else _short(derived)
-                lines.append(f"# {f.name} = {shown}".rstrip() + f"    # {meaning}; derived")
+                if derived is None:         # a key of another tooth form or wave generator
+                    lines.append(f"# {f.name} =    # {meaning}; not used by this design")
+                else:
+                    lines.append(f"# {f.name} = {_short(derived)}    # {meaning}; derived")
             else:
                 lines.append(f"{f.name} = {format_value(value)}    # {meaning}")
     return "\n".join(lines) + "\n"
