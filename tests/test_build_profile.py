@@ -120,3 +120,20 @@ def test_draft_build_from_the_command_line(tmp_path):
     assert resolved["check"]["angles"] == DRAFT_ANGLES and resolved["export"]["figures"] == []
     assert "No figures were drawn" in (out / "report.md").read_text()
     assert "over 8 angles" in r.stdout
+
+
+def test_the_report_describes_an_involute_tooth_on_a_cam_as_what_it_is(tmp_path):
+    """The report's first line names the tooth form and wave generator; Fig. 6's variants (the double
+    arc's radii made smaller) are not offered for a tooth that has no arcs; the HTML calls the cam a cam."""
+    from hdgear.report.report import write_report
+    d = default_design().with_changes(name="inv", gear={"module": 0.5, "z_flex": 80, "z_circ": 82},
+                                      tooth={"profile": "involute"}, flexspline={"d": 0.5},
+                                      wave={"w0_coef": 1.0, "shape": "cam"})
+    sol = solve(d)
+    assert [v[1] for v in F.smaller_radii_variants(sol)] == [sol]
+    write_report(sol, run_check(sol, angles=1, with_3d=False), tmp_path)
+    first = (tmp_path / "report.md").read_text().splitlines()[2]
+    assert "involute tooth (pressure_angle_deg = 20" in first and "wave generator cam" in first
+    assert "ρa" not in first
+    assert "cam bore diameter" in (tmp_path / "report.html").read_text()
+    assert "not solvable" not in (tmp_path / "report.md").read_text()

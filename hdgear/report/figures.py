@@ -239,6 +239,8 @@ def smaller_radii_variants(sol: Solution, step: float = 0.05):
 
 def _solve_smaller_radii(sol: Solution, step: float):
     t = sol.design.tooth
+    if t.profile != "double-arc":       # the paper's Fig. 6 varies the double arc's radii: the design alone
+        return [(f"{t.profile} tooth (design): no arc radii to vary", sol, None)]
     out = [(f"ρa = {t.rho_a:g}, ρf = {t.rho_f:g} mm (design)", sol, None)]
     for key, label in (("rho_a", "ρa"), ("rho_f", "ρf")):
         value = round(getattr(t, key) - step, 6)
@@ -254,7 +256,7 @@ def _smaller_radii(sol: Solution, variants=None) -> Figure:
     variants = smaller_radii_variants(sol) if variants is None else variants
     fig = Figure(figsize=(12.0, 4.3), layout="constrained")
     # shared limits on both axes: with equal aspect every panel is then the same box, side by side
-    axes = fig.subplots(1, len(variants), sharex=True, sharey=True)
+    axes = fig.subplots(1, len(variants), sharex=True, sharey=True, squeeze=False)[0]
     drawn = []
     for ax, (label, other, err) in zip(axes, variants):
         if other is None:

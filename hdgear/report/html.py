@@ -418,7 +418,8 @@ def _gear_data(data: dict, design: dict, inspection: dict | None, volumes: dict 
         _count(csd["bolt_count"], "holes") if csd.get("bolt_count") is not None else "")
     add("wave generator", "deformed neutral curve, major axis 2a", r("a"))
     add("wave generator", "deformed neutral curve, minor axis 2b", r("b"))
-    add("wave generator", "plug bore diameter", wvd.get("bore_diameter"))
+    part = "cam" if wvd.get("shape") == "cam" else "plug"
+    add("wave generator", f"{part} bore diameter", wvd.get("bore_diameter"))
     if drows:
         out.append("<h3>Diameters</h3>")
         out.append(_table(["part", "diameter", "value", "note"], drows, "numbers"))
@@ -465,8 +466,11 @@ def _gear_data(data: dict, design: dict, inspection: dict | None, volumes: dict 
                           mrows, "numbers"))
         if any(src.startswith("assumed") for _, src in dens.values()):
             out.append(f"<p class=\"note\">Where the design gives no density, steel at "
-                       f"{_q(DEFAULT_DENSITY, 'kg/m³', 0)} is assumed. The wave generator is one solid here "
-                       "(plug and bearing section together), so its mass is that of a steel part of its volume.</p>")
+                       f"{_q(DEFAULT_DENSITY, 'kg/m³', 0)} is assumed. "
+                       + ("The wave generator here is the cam plate alone (the flexible bearing is a bought part)."
+                          if (design.get("wave") or {}).get("shape") == "cam" else
+                          "The wave generator is one solid here (plug and bearing section together), so its mass "
+                          "is that of a steel part of its volume.") + "</p>")
     else:
         out.append("<p class=\"note\">No volumes were given (cad_report.json), so no masses are shown.</p>")
     out.append("</section>")

@@ -158,6 +158,16 @@ def _yes(flag) -> str:
     return "not run" if flag is None else ("yes" if flag else "no")
 
 
+def _tooth_summary(d) -> str:
+    """The tooth's own shape keys for the report's first line."""
+    t = d.tooth
+    if t.profile == "double-arc":
+        return f"double-arc tooth ρa = {t.rho_a} mm, ρf = {t.rho_f} mm"
+    used = {**d.resolved_values().get("tooth", {}), **{k: v for k, v in vars(t).items() if v is not None}}
+    keys = [k for k in ("pressure_angle_deg", "tip_fillet_coef", "root_fillet_coef") if used.get(k) is not None]
+    return f"{t.profile} tooth" + ("" if not keys else " (" + ", ".join(f"{k} = {used[k]:g}" for k in keys) + ")")
+
+
 def _markdown(solution: Solution, result: CheckResult, data: dict, figures: list[Path]) -> str:
     d = solution.design
     c = data["check"]
@@ -165,7 +175,7 @@ def _markdown(solution: Solution, result: CheckResult, data: dict, figures: list
     p = (lambda key, fmt="{}": fmt.format(paper[key]) if paper else "—")  # noqa: E731
     L = [f"# Mesh report: {d.name}", ""]
     L.append(f"hdgear {__version__}. Module {d.gear.module} mm, {d.gear.z_flex}/{d.gear.z_circ} teeth, "
-             f"ratio {d.ratio:g}, w0* = {d.wave.w0_coef}, ρa = {d.tooth.rho_a} mm, ρf = {d.tooth.rho_f} mm."
+             f"ratio {d.ratio:g}, w0* = {d.wave.w0_coef}, " + _tooth_summary(d) + f", wave generator {d.wave.shape}."
              + (f" Checked against the circular spline of **{c['against']}**." if c["against"] else ""))
     if paper:
         L.append("This is the paper's design (Wei et al. 2025, Table 1); the paper's numbers stand beside ours.")
