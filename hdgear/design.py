@@ -61,7 +61,7 @@ class GearParams:
 @dataclass(frozen=True)
 class ToothParams:
     profile: str = _f("double-arc", "", "flexspline tooth profile",
-                      choices=("double-arc", "involute"))
+                      choices=("double-arc", "double-arc-tangent", "involute"))
     ha_coef: float = _f(0.7, "", "addendum coefficient ha* (ha = ha*·m)")
     hf_coef: float = _f(0.9, "", "dedendum coefficient hf* (hf = hf*·m)")
     rho_a: float = _f(0.60, "mm", "radius of the convex arc AB")
@@ -77,6 +77,8 @@ class ToothParams:
     tip_fillet_coef: float | None = _f(None, "", "involute only: tip fillet radius / m (default 0, a sharp tip "
                                        "corner)")
     root_fillet_coef: float | None = _f(None, "", "involute only: root fillet radius / m (default 0.25)")
+    line_length: float | None = _f(None, "mm", "double-arc-tangent only (required there): length of the common "
+                                   "tangent line between the arcs, its middle on the pitch line")
 
 
 @dataclass(frozen=True)
@@ -168,6 +170,7 @@ BOUNDS: dict[str, tuple] = {
     "tooth.pressure_angle_deg": (10.0, 35.0, False, False, "deg"),
     "tooth.tip_fillet_coef": (0.0, 1.0, False, False, ""),
     "tooth.root_fillet_coef": (0.0, 1.0, True, False, ""),
+    "tooth.line_length": (0.0, 3.0, False, False, "·m"),
     "flexspline.d": (0.0, 10.0, True, False, "·m"),
     "wave.w0_coef": (0.0, 3.0, True, False, ""),
     "circular_spline.addendum_clearance": (-2.0, 2.0, False, False, "·m"),
@@ -208,7 +211,8 @@ _SECTIONS: dict[str, type] = {
 }
 _SECTION_DOCS = {
     "gear": "tooth numbers and module",
-    "tooth": "the flexspline's tooth: the double circular arc (docs/method.md §2) or the involute (§11)",
+    "tooth": ("the flexspline's tooth: the double circular arc (docs/method.md §2), the double arc "
+              "with a common tangent line or the involute (§11)"),
     "flexspline": "flexspline wall and body",
     "circular_spline": "circular spline (rigid internal gear)",
     "wave": "wave generator and deformation",
@@ -453,11 +457,12 @@ class Design:
         """
         from .geometry.tooth import forms     # local: the tooth forms read the design's types
         profile = self.tooth.profile
+        own = forms()[profile].keys                # keys two forms share (rho_a, ...) are this one's
         for other, form in forms().items():
             if other == profile:
                 continue
             for name in form.keys:
-                if self._differs(f"tooth.{name}"):
+                if name not in own and self._differs(f"tooth.{name}"):
                     raise DesignError(f"tooth.{name}", getattr(self.tooth, name),
                                       f"is a key of the {other} tooth, and [tooth] profile = {profile!r} has no "
                                       f"use for it: remove it, or set profile = {other!r}")
@@ -600,8 +605,8 @@ class Design:
                 table.update({k: v for k, v in filled.get(section, {}).items() if table.get(k) is None})
             out[section] = {k: v for k, v in table.items() if v is not None}
         if self.tooth.profile != "double-arc":    # the double arc's numeric defaults mean nothing here
-            from .geometry.tooth import DoubleArcTooth
-            for name in DoubleArcTooth.keys:
+            from .geometry.tooth import DoubleArcTooth, form_class
+            for name in set(DoubleArcTooth.keys) - set(form_class(self.tooth.profile).keys):
                 out["tooth"].pop(name, None)
         if resolved:
             dv = asdict(self.derived)

@@ -20,6 +20,8 @@ same things, through :class:`ToothForm` (docs/method.md §11):
 profile      right flank, tip to root                                     arcs
 ===========  ===========================================================  =========================
 double-arc   convex arc AB (eq. 1), concave arc BC (eq. 2)                 exact
+double-arc-  convex arc, common tangent line, concave arc                  arcs exact, the line an
+tangent      (:mod:`hdgear.geometry.double_arc_tangent`)                   arc within 0.1 nm of it
 involute     tip fillet (optional), involute on the base circle, root      fillets exact, the
              fillet (:mod:`hdgear.geometry.involute`)                      involute fitted (biarcs)
 ===========  ===========================================================  =========================
@@ -244,8 +246,10 @@ class DoubleArcTooth(ToothForm):
 
 def forms() -> dict[str, type[ToothForm]]:
     """Every tooth form by its ``[tooth] profile`` name."""
-    from .involute import InvoluteTooth   # local: the involute module builds on this one
-    return {DoubleArcTooth.profile: DoubleArcTooth, InvoluteTooth.profile: InvoluteTooth}
+    from .double_arc_tangent import DoubleArcTangentTooth   # local: these modules build on this one
+    from .involute import InvoluteTooth
+    return {DoubleArcTooth.profile: DoubleArcTooth, DoubleArcTangentTooth.profile: DoubleArcTangentTooth,
+            InvoluteTooth.profile: InvoluteTooth}
 
 
 def form_class(profile: str) -> type[ToothForm]:
