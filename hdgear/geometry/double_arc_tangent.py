@@ -145,13 +145,13 @@ class DoubleArcTangentTooth(ToothForm):
         if x_tip < 0.0:
             raise DesignError("tooth.rho_a", rho_a,
                               f"the tip land has negative width ({2 * x_tip:.4g} mm): the two convex arcs cross "
-                              "before the tip; use a larger rho_a, a shorter line or a smaller ha_coef or k")
+                              "before the tip; use a larger rho_a or a smaller ha_coef or k")
         x_root = Xf - rho_f * math.cos(alpha_f)
         if x_root > half_pitch:
             raise DesignError("tooth.rho_f", rho_f,
                               f"the root land has negative width ({2 * (half_pitch - x_root):.4g} mm): the "
-                              "concave arcs of neighbouring teeth cross; use a smaller rho_f, a shorter line or a "
-                              "smaller hf_coef")
+                              "concave arcs of neighbouring teeth cross; use a larger rho_f or k, or a smaller "
+                              "hf_coef (a larger rho_f turns the arc later and brings C nearer the tooth)")
         la = rho_a * (alpha_a - delta)                  # the convex arc's length
         return cls(rho_a=rho_a, rho_f=rho_f, Xa=Xa, Ya=Ya, Xf=Xf, Yf=Yf, alpha_a=alpha_a, alpha_f=alpha_f,
                    delta=delta, line_length=L, l1=la, lc=la + L, l2=la + L + rho_f * (alpha_f - delta),
