@@ -284,3 +284,9 @@ def test_hdgear_check_passes_on_the_published_design(tmp_path, delta_deg):
     res = run_cli("check", str(path), "--angles", "4", "--no-3d")
     assert res.returncode == 0, res.stdout + res.stderr
     assert "no interference" in res.stdout
+
+
+def test_the_report_names_the_form_and_its_keys():
+    from hdgear.report.report import _tooth_summary
+    assert _tooth_summary(dat_design()) == ("double-arc-tangent tooth (rho_a = 0.685, rho_f = 0.785, delta_deg = 6, "
+                                            "line_length = 0.15)")

@@ -164,7 +164,8 @@ def _tooth_summary(d) -> str:
     if t.profile == "double-arc":
         return f"double-arc tooth ρa = {t.rho_a} mm, ρf = {t.rho_f} mm"
     used = {**d.resolved_values().get("tooth", {}), **{k: v for k, v in vars(t).items() if v is not None}}
-    keys = [k for k in ("pressure_angle_deg", "tip_fillet_coef", "root_fillet_coef") if used.get(k) is not None]
+    from ..geometry.tooth import form_class      # local: the report reads the form's own keys
+    keys = [k for k in form_class(t.profile).keys if used.get(k) is not None]
     return f"{t.profile} tooth" + ("" if not keys else " (" + ", ".join(f"{k} = {used[k]:g}" for k in keys) + ")")
 
 
