@@ -520,7 +520,8 @@ class Design:
         if dv.x_root > pitch / 2.0:
             raise self._blame(("tooth.rho_f", "tooth.hf_coef", "tooth.k", "tooth.delta_deg"),
                               f"the root land has negative width ({pitch - 2 * dv.x_root:.4g} mm): the "
-                              "concave arcs of neighbouring teeth cross; use a smaller rho_f or hf_coef")
+                              "concave arcs of neighbouring teeth cross; use a larger rho_f or a smaller hf_coef (a larger "
+                              "rho_f flattens the concave arc and widens the land)")
 
     def _validate_wave(self) -> None:
         dv = self.derived

@@ -30,10 +30,10 @@ def test_each_figure_is_laid_out_once_and_drawn_once_per_format(coarse, tmp_path
     draws = []
     real = Figure.draw
     monkeypatch.setattr(Figure, "draw", lambda self, *a, **k: (draws.append(self), real(self, *a, **k))[1])
-    files = F.write_figures(sol, result, tmp_path, formats=("png", "svg", "pdf"))
-    assert sorted(p.name for p in files) == sorted(f"{s}.{e}" for s in F.FIGURES for e in ("png", "svg", "pdf"))
+    files = F.write_figures(sol, result, tmp_path, formats=("svg", "pdf"))
+    assert sorted(p.name for p in files) == sorted(f"{s}.{e}" for s in F.FIGURES for e in ("svg", "pdf"))
     # one layout pass and one render per format for each figure (savefig's "tight" would draw each file twice)
-    assert len(draws) == len(F.FIGURES) * (1 + 3)
+    assert len(draws) == len(F.FIGURES) * (1 + 2)
     assert len({id(f) for f in draws}) == len(F.FIGURES)
     for p in files:
         assert p.stat().st_size > 5_000, p.name

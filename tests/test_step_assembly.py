@@ -98,6 +98,7 @@ def test_composed_assembly_reads_back_as_the_translated_one(parts, tmp_path, mon
     assert composed.stat().st_size == pytest.approx(translated.stat().st_size, rel=0.01)
 
 
+@pytest.mark.full       # the fallback path: a second OCC translation of the coarse assembly
 def test_a_part_file_in_another_form_falls_back_to_translating(parts, tmp_path):
     import hdgear.cad.export as E
     sol, built, files, folder = parts
