@@ -136,22 +136,26 @@ def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Prog
     from .report.figures import FIGURES, NEEDS_3D, write_figures
     figures: list[Path] = []
     early = None
+    def alongside() -> str:
+        """The solids process's own stage, for the notes of the stages that run beside it."""
+        return "" if cad is None else f"; solids alongside: {cad.status()}"
+
     if design.export.figures:
         def early(partial):
             # the 2D check is done and the 3D workers run on: the figures that need only the 2D result
             # are drawn now instead of after the wait (both stages' times add up over their two parts)
-            progress.done("2D done; figures while the 3D check runs" if with_3d else "2D done")
+            progress.done(("2D done; figures while the 3D check runs" if with_3d else "2D done") + alongside())
             progress.start("figures")
             figures.extend(write_figures(sol, partial, tmp, only=[s for s in FIGURES if s not in NEEDS_3D]))
-            progress.done(f"{len(figures)} files")
+            progress.done(f"{len(figures)} files" + alongside())
             progress.start("mesh analysis and check")
     progress.start("mesh analysis and check")
     check = run_check(sol, angles=angles, with_3d=with_3d, progress=progress, while_3d=early)
-    progress.done("interference" if check.interference else "no interference")
+    progress.done(("interference" if check.interference else "no interference") + alongside())
     if design.export.figures:
         progress.start("figures")
         figures += write_figures(sol, check, tmp, only=NEEDS_3D)
-        progress.done(f"{len(figures)} files")
+        progress.done(f"{len(figures)} files" + alongside())
 
     from .mesh.formats import write_mesh_formats
     progress.start("solids and files")

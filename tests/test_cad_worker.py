@@ -124,3 +124,26 @@ def test_a_failed_stage_in_the_child_leaves_the_previous_folder_and_no_process(t
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
     assert [p.name for p in target.iterdir()] == ["keep.txt"]
     assert len(jobs) == 1 and jobs[0].proc.poll() is not None, "the child was left running"
+
+
+def test_status_reports_the_child_s_stage_without_taking_its_result(tmp_path):
+    """The build notes what the solids process is doing beside the check and the figures: status() never
+    waits, and the frames it takes in (progress, the final result) are still there for result()."""
+    sol = solve(default_design().with_changes(**COARSE))
+    seen = []
+    with CadJob(sol, tmp_path) as job:
+        assert job.status() in ("starting",) or " of " in job.status()
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:
+            s = job.status()
+            seen.append(s)
+            if s in ("done", "failed", "ended"):
+                break
+            time.sleep(0.05)
+        assert seen[-1] == "done"
+        assert any(" of " in s for s in seen)              # at least one stage seen on the way
+        records = []
+        files = job.result(lambda stage, done, total: records.append((stage, done, total)))
+    assert records and records[-1][1] == records[-1][2]    # the last progress record passed on
+    assert {"flexspline.step", "circular_spline.stl", "profiles.csv"} <= set(files)
+    assert all(p.is_file() for p in files.values())

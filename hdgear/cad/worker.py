@@ -52,6 +52,8 @@ class CadJob:
         payload = pickle.dumps({"solution": solution, "out_dir": str(out_dir)},
                                protocol=pickle.HIGHEST_PROTOCOL)
         self._inbox = Inbox()
+        self._held: list = []             # frames status() took in that result() must still see, in order
+        self._last = None                 # the child's latest progress record (stage, done, total)
         self._done = False
         self._stderr: list[bytes] = []
         self.proc = subprocess.Popen(child_command("hdgear.cad.worker", os.getpid()), stdin=subprocess.PIPE,
@@ -70,14 +72,47 @@ class CadJob:
         except (OSError, ValueError):
             pass
 
+    def status(self) -> str:
+        """What the child is doing now, e.g. ``"STEP circular_spline (5 of 15)"``, without waiting.
+
+        The progress and log records that have arrived are taken in; a result, an error or the end
+        of the stream is kept for :meth:`result`, which sees every frame in order.
+        """
+        from ..progress import logger
+        while not self._held:
+            try:
+                body = self._inbox.get_nowait()
+            except queue.Empty:
+                break
+            frame = None if body is None else pickle.loads(body)
+            if frame is not None and frame[0] == "progress":
+                self._last = frame[1:]
+            elif frame is not None and frame[0] == "log":
+                logger.log(frame[1], "%s", frame[2])
+            else:
+                self._held.append(body)
+        if self._held:
+            body = self._held[0]
+            kind = "ended" if body is None else pickle.loads(body)[0]
+            return {"done": "done", "error": "failed"}.get(kind, "ended")
+        if self._last is None:
+            return "starting"
+        stage, done, total = self._last
+        return f"{stage} ({done} of {total})"
+
     def result(self, progress=None) -> dict[str, Path]:
         """Wait for the files (name → path), passing progress and log records on as they come."""
         from ..progress import logger
+        if progress is not None and self._last is not None:
+            progress(*self._last)
         while True:
-            try:
-                body = self._inbox.get(timeout=WAKE)
-            except queue.Empty:
-                continue
+            if self._held:
+                body = self._held.pop(0)
+            else:
+                try:
+                    body = self._inbox.get(timeout=WAKE)
+                except queue.Empty:
+                    continue
             if body is None:
                 break
             frame = pickle.loads(body)
