@@ -33,13 +33,7 @@ def case(request, solution, second_solution):
 def test_tooth_space_contains_the_flexspline_tooth_at_every_phi(case):
     sol, bore, phis = case
     assert bore.is_valid
-    worst = 0.0
-    boundary = bore.boundary
-    for p in phis:
-        pts = mirror_s2(sol.flexspline_tooth_s2(p))
-        outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
-        if outside.any():
-            worst = max(worst, float(shapely.distance(boundary, shapely.points(pts[outside])).max()))
+    worst = _worst_outside(bore, _swept_teeth(sol, phis))
     assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
 
 
@@ -126,16 +120,26 @@ def test_deformed_flexspline_fits_the_circular_spline(solution):
         assert depth < UM
 
 
-def _containment_and_tightness(sol, n_phi=2001):
-    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(0.002))
-    worst, polys = 0.0, []
-    for p in np.radians(np.linspace(-89.0, 89.0, n_phi)):
-        pts = mirror_s2(sol.flexspline_tooth_s2(p))
-        polys.append(shapely.Polygon(pts))
+def _swept_teeth(sol, phis) -> list[np.ndarray]:
+    """The flexspline tooth's closed outline in the circular spline's frame at each φ of ``phis`` (rad)."""
+    return [mirror_s2(sol.flexspline_tooth_s2(p)) for p in phis]
+
+
+def _worst_outside(bore, teeth) -> float:
+    """Largest distance, mm, by which any of the tooth outlines ``teeth`` leaves the polygon ``bore``."""
+    worst = 0.0
+    for pts in teeth:
         out = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
         if out.any():
             worst = max(worst, float(shapely.distance(bore.boundary, shapely.points(pts[out])).max()))
-    union = shapely.union_all(polys)
+    return worst
+
+
+def _containment_and_tightness(sol, n_phi=2001):
+    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(0.002))
+    teeth = _swept_teeth(sol, np.radians(np.linspace(-89.0, 89.0, n_phi)))
+    worst = _worst_outside(bore, teeth)
+    union = shapely.union_all([shapely.Polygon(pts) for pts in teeth])
     tight = max(float(shapely.distance(union, shapely.points(mirror_s2(X))).max())
                 for piece, X, _ in sol.flank.sample(per_mm=200) if piece.kind == "envelope")
     return worst, tight

@@ -23,8 +23,8 @@ from scipy.optimize import brentq
 from hdgear.design import Design, default_design, load_design
 from hdgear.errors import DesignError
 from hdgear.geometry.neutral import Kinematics
-from hdgear.geometry.outline import mirror_s2
 from hdgear.solution import solve
+from test_circular_spline import _swept_teeth, _worst_outside
 
 # quad at 1e-14 reports round-off limits it cannot beat; the comparison bounds below decide
 pytestmark = pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
@@ -265,12 +265,7 @@ def test_tooth_space_contains_the_swept_flexspline_tooth(coarse_solution):
     sol = coarse_solution
     bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
     assert bore.is_valid
-    worst = 0.0
-    for p in np.radians(np.linspace(-89.0, 89.0, 1781)):            # every 0.1°
-        pts = mirror_s2(sol.flexspline_tooth_s2(p))
-        outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
-        if outside.any():
-            worst = max(worst, float(shapely.distance(bore.boundary, shapely.points(pts[outside])).max()))
+    worst = _worst_outside(bore, _swept_teeth(sol, np.radians(np.linspace(-89.0, 89.0, 1781))))   # every 0.1°
     assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
 
 
@@ -279,12 +274,7 @@ def test_tooth_space_contains_the_swept_flexspline_tooth(coarse_solution):
 def test_paper_design_tooth_space_contains_the_swept_tooth(shape):
     sol = solve(default_design().with_changes(wave={"shape": shape}))
     bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
-    worst = 0.0
-    for p in np.radians(np.linspace(-89.0, 89.0, 4451)):            # every 0.04°
-        pts = mirror_s2(sol.flexspline_tooth_s2(p))
-        outside = ~shapely.contains_xy(bore, pts[:, 0], pts[:, 1])
-        if outside.any():
-            worst = max(worst, float(shapely.distance(bore.boundary, shapely.points(pts[outside])).max()))
+    worst = _worst_outside(bore, _swept_teeth(sol, np.radians(np.linspace(-89.0, 89.0, 4451))))   # every 0.04°
     assert worst < UM, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
 
 
