@@ -317,6 +317,12 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         times["3D set-up"] = time.perf_counter() - t
     results: list[AngleResult] = []
     at_zero = None
+
+    def outcome(angles, with_3d, times) -> CheckResult:        # the 2D part for while_3d, and the whole
+        return CheckResult(design=design.name, against=None if against is None else against.design.name,
+                           z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap, sag=sag,
+                           angles=angles, at_zero=at_zero, with_3d=with_3d, width=width, times=times,
+                           assembly=asm, state_at_zero=states[0])
     t_clear = t_2d = 0.0
     try:
         t = time.perf_counter()
@@ -342,10 +348,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         times["2D polygon overlap"] = t_2d
         if while_3d is not None:
             t = time.perf_counter()
-            while_3d(CheckResult(design=design.name, against=None if against is None else against.design.name,
-                                 z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap, sag=sag,
-                                 angles=list(results), at_zero=at_zero, with_3d=False, width=width, times={},
-                                 assembly=asm, state_at_zero=states[0]))
+            while_3d(outcome(list(results), with_3d=False, times={}))
             times["meanwhile (caller)"] = time.perf_counter() - t
         if pool is not None:
             t = time.perf_counter()
@@ -358,10 +361,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         if pool is not None:
             pool.close()
     times["total"] = time.perf_counter() - t0
-    return CheckResult(design=design.name, against=None if against is None else against.design.name,
-                       z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap,
-                       sag=sag, angles=results, at_zero=at_zero, with_3d=with_3d, width=width, times=times,
-                       assembly=asm, state_at_zero=states[0])
+    return outcome(results, with_3d=with_3d, times=times)
 
 
 #: The polygons' chord sag is the interference tolerance divided by this.
