@@ -105,7 +105,8 @@ def compose_assembly(part_files: dict[str, Path], places: dict[str, tuple[float,
     chunks: list[str] = []
     comps: dict[str, tuple[int, int, int, int]] = {}   # name → product definition, B-rep, its axis, context
     top = 0                                             # the largest id used so far
-    for key in sorted(bodies, key=lambda k: -len(bodies[k])):
+    by_size = sorted(bodies, key=lambda k: -len(bodies[k]))     # the largest first: it keeps its numbers
+    for key in by_size:
         body = bodies[key]
         pd, _ = _statement(body, "PRODUCT_DEFINITION", key)
         brep, args = _statement(body, "ADVANCED_BREP_SHAPE_REPRESENTATION", key)
@@ -135,7 +136,7 @@ def compose_assembly(part_files: dict[str, Path], places: dict[str, tuple[float,
 
     origin = _axis(add, (0.0, 0.0, 0.0, 0.0))
     axes = {k: _axis(add, places[k]) for k in part_files}
-    context = comps[max(bodies, key=lambda k: len(bodies[k]))][3]
+    context = comps[by_size[0]][3]
     sr = add("SHAPE_REPRESENTATION('',(" + ",".join(f"#{a}" for a in [origin, *axes.values()]) + f"),#{context})")
     pctx = add("PRODUCT_CONTEXT('',#2,'mechanical')")
     prod = add(f"PRODUCT({_quote(name)},{_quote(name)},'',(#{pctx}))")
