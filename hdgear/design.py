@@ -97,6 +97,17 @@ class FlexsplineParams:
     bolt_diameter: float | None = _f(None, "mm", "hub bolt-hole diameter")
     bolt_circle_diameter: float | None = _f(None, "mm", "hub bolt-circle diameter")
     density: float | None = _f(None, "kg/m³", "material density, for the part's mass in the report")
+    design_section: float | str = _f("open_end", "mm", "cup: the transverse section where the deformation is "
+                                     "w0 and the circular spline is solved, mm from the open end, or "
+                                     "open_end, middle, inner_end", words=("open_end", "middle", "inner_end"))
+    coning: str | None = _f(None, "", "cup: relief (each section of the tooth cleared of what the circular "
+                            "spline sweeps there) or none (a straight tooth); default relief for a cup, none "
+                            "for a ring", choices=("relief", "none"))
+    relief_sections: int = _f(9, "", "cup with coning = relief: transverse sections the relief is solved in, "
+                              "evenly over the face, both ends included (the design section is added when it "
+                              "is not among them); the flanks are lofted through them")
+    relief_clearance: float | None = _f(None, "mm", "cup with coning = relief: clearance left at the face end "
+                                        "farther from the design section (0 there), default 0.005·m")
 
 
 @dataclass(frozen=True)
@@ -137,6 +148,8 @@ class CheckParams:
     angles: int = _f(32, "", "wave-generator angles checked over one mesh period 2π/Zc")
     interference_tol: float = _f(TOLERANCES.interference, "mm", "penetration deeper than this is interference")
     mesh_gap: float = _f(TOLERANCES.mesh_gap, "mm", "a tooth pair with a flank gap below this counts as in mesh")
+    sections: int = _f(5, "", "transverse sections checked across the face, both ends included (the design "
+                       "section is added when it is not among them)")
 
 
 @dataclass(frozen=True)
@@ -181,6 +194,9 @@ BOUNDS: dict[str, tuple] = {
     "circular_spline.density": (100.0, 30000.0, False, False, "kg/m³"),
     "wave.density": (100.0, 30000.0, False, False, "kg/m³"),
     "check.angles": (1, 1000, False, False, ""),
+    "check.sections": (2, 41, False, False, ""),
+    "flexspline.relief_sections": (2, 41, False, False, ""),
+    "flexspline.relief_clearance": (0.0, 0.1, False, False, "·m"),
     "check.interference_tol": (1e-4, 0.1, False, False, "mm"),
     "check.mesh_gap": (0.0, 1.0, True, False, "mm"),
     "export.spline_tol": (1e-4, 0.05, False, False, "mm"),
@@ -190,6 +206,8 @@ BOUNDS: dict[str, tuple] = {
 #: Derived circumferential backlash, as a multiple of the module (0.02·m: 7.9 µm and 0.85 arcmin on the
 #: paper's drive; the lost motion 0.04/Zc rad is the same for any module).
 DEFAULT_BACKLASH_M = 0.02
+#: Derived relief clearance of a cup's relieved tooth at the face end farther from the design section.
+DEFAULT_RELIEF_CLEARANCE_M = 0.005
 #: A cam semi-axis given in the design file must agree with the derived one to this, mm (1 nm).
 CAM_AXIS_AGREEMENT = 1e-6
 #: Part sizes (every optional length of these tables) must stay below this many D.
@@ -344,6 +362,18 @@ class Design:
         return 0.1 * self.gear.module if c2 is None else c2
 
     @property
+    def coning(self) -> str:
+        """``[flexspline] coning`` as used: given, else relief for a cup and none for a ring."""
+        fs = self.flexspline
+        return fs.coning if fs.coning is not None else ("relief" if fs.type == "cup" else "none")
+
+    @property
+    def relief_clearance(self) -> float:
+        """``[flexspline] relief_clearance`` as used, mm (derived default 0.005·m: 2 µm on the paper's drive)."""
+        c = self.flexspline.relief_clearance
+        return DEFAULT_RELIEF_CLEARANCE_M * self.gear.module if c is None else c
+
+    @property
     def backlash(self) -> float:
         """Circumferential backlash j on the circular spline's pitch circle m·Zc/2, both ways together, mm.
 
@@ -398,7 +428,8 @@ class Design:
             obj = getattr(self, section)
             for fld in fields(obj):
                 value = getattr(obj, fld.name)
-                if value is None or f"{section}.{fld.name}" in BOUNDS or not isinstance(value, (int, float)):
+                if (value is None or f"{section}.{fld.name}" in BOUNDS or not isinstance(value, (int, float))
+                        or fld.name == "design_section"):        # checked on the teeth below
                     continue
                 if fld.name == "bolt_count":
                     if not 0 <= value <= MAX_BOLTS:
@@ -415,6 +446,8 @@ class Design:
             raise self._derived_part_error(err) from None
         from .geometry.wave import SHAPES
         SHAPES[self.wave.shape].check_part(self)         # the plug or cam the part dimensions leave
+        from .geometry.coning import design_section_z
+        design_section_z(self)                           # on the teeth
 
     def _differs(self, key: str) -> bool:
         """True when ``key`` (dotted) is set to something other than the built-in default's value."""
@@ -625,6 +658,7 @@ class Design:
         else:
             from .geometry.tooth import form_class
             vals.setdefault("tooth", {}).update(form_class(self.tooth.profile).defaults)
+        vals["flexspline"].update(coning=self.coning, relief_clearance=self.relief_clearance)
         vals.setdefault("circular_spline", {}).update(
             addendum_clearance=self.addendum_clearance, dedendum_clearance=self.dedendum_clearance)
         if self.circular_spline.backlash_arcmin is None:      # a resolved file must not carry both
@@ -696,6 +730,14 @@ def _coerce(name: str, fld, value):
         if len(set(value)) != len(value):
             raise DesignError(name, list(value), "lists a value twice")
         return tuple(value)
+    words = fld.metadata.get("words")
+    if words and isinstance(value, str):         # a number or one of a few words, e.g. design_section
+        if value not in words:
+            near = difflib.get_close_matches(value, words, n=1, cutoff=0.5)
+            hint = f"; did you mean '{near[0]}'?" if near else ""
+            raise DesignError(name, value, f"must be a number ({fld.metadata['unit']}) or one of "
+                              f"{', '.join(repr(c) for c in words)}{hint}")
+        return value
     if "float" in typ:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignError(name, value, f"must be a number ({fld.metadata['unit'] or 'dimensionless'})")

@@ -47,7 +47,7 @@ def mesh_period(z_circ: int) -> float:
     return 2.0 * np.pi / z_circ
 
 
-def _densify_arc(seg: Segment, sag: float) -> np.ndarray:
+def densify_arc(seg: Segment, sag: float) -> np.ndarray:
     """Points of an arc segment, first to last, chords no longer than the sag allows."""
     return seg.arc_points(chord_for_sag(seg.radius, sag))
 
@@ -107,10 +107,13 @@ class Assembly:
     """
 
     def __init__(self, flexspline: Solution, circular_spline: Solution | None = None,
-                 sag: float = DEFAULT_SAG):
+                 sag: float = DEFAULT_SAG, tooth_polygon: np.ndarray | None = None):
         self.fs = flexspline
         self.cs = circular_spline if circular_spline is not None else flexspline
         self.sag = float(sag)
+        #: a relieved tooth (:mod:`.relief`) in place of the tooth form's: the same points moved, so
+        #: :attr:`tip_span` still holds; its chords are not on the form's arcs
+        self.tooth_polygon = None if tooth_polygon is None else np.asarray(tooth_polygon, float)
         g1, g2 = self.fs.design.gear, self.cs.design.gear
         for name in ("module", "z_flex", "z_circ"):
             if getattr(g1, name) != getattr(g2, name):
@@ -138,9 +141,23 @@ class Assembly:
         return self._local_tooth[1]
 
     @cached_property
-    def _local_tooth(self):
+    def tip_span(self) -> tuple[int, int]:
+        """Index of the first and the last point of the tip land in :attr:`local_tooth` (the corners A)."""
         segs = flexspline_tooth_segments(self.fs.tooth, self.kin.r_m, 9)
-        parts = [_densify_arc(s, self.sag) for s in segs]
+        k = 0
+        for seg in segs:
+            n = len(densify_arc(seg, self.sag)) - 1
+            if seg.label == "tip-land":
+                return k, k + n
+            k += n
+        raise AssertionError("the tooth has no tip land")
+
+    @cached_property
+    def _local_tooth(self):
+        if self.tooth_polygon is not None:
+            return self.tooth_polygon, None
+        segs = flexspline_tooth_segments(self.fs.tooth, self.kin.r_m, 9)
+        parts = [densify_arc(s, self.sag) for s in segs]
         chords = []
         for seg, P in zip(segs, parts):
             ang = np.unwrap(np.arctan2(P[:, 1] - seg.center[1], P[:, 0] - seg.center[0]))

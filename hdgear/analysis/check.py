@@ -30,6 +30,8 @@ from ..solution import Solution
 from .assembly import Assembly, mesh_period
 from .clearance import ClearanceEngine, ToothClearance
 from .interference2d import Overlap, Overlap2D
+from .sections import run_sections
+from ..geometry.coning import design_section_z
 
 __all__ = ["AngleResult", "CheckResult", "run_check", "TEETH_IN_MESH_RULE"]
 
@@ -77,6 +79,10 @@ class CheckResult:
     with_3d: bool
     width: float
     times: dict[str, float]
+    #: the transverse sections across the face (:mod:`.sections`), each at its own deformation
+    sections: list = field(default_factory=list)
+    coning: str = "none"
+    design_section_mm: float | None = None
     #: the check's own assembly and its state at θ = 0, for the figures (not part of the JSON)
     assembly: Assembly | None = field(default=None, repr=False, compare=False)
     state_at_zero: object = field(default=None, repr=False, compare=False)
@@ -93,8 +99,13 @@ class CheckResult:
         return any((a.depth_3d or 0.0) > self.tolerance for a in self.angles)
 
     @property
+    def interference_sections(self) -> bool:
+        """True when a transverse section other than the design section interferes in 2D."""
+        return any(sec.max_penetration > self.tolerance for sec in self.sections)
+
+    @property
     def interference(self) -> bool:
-        return bool(self.interference_2d or self.interference_3d)
+        return bool(self.interference_2d or self.interference_3d or self.interference_sections)
 
     @property
     def verdicts_agree(self) -> bool | None:
@@ -125,6 +136,7 @@ class CheckResult:
         """Every tooth that interferes in 2D or in 3D (a piece only the 3D check finds names its tooth too)."""
         teeth = {o.tooth for o in self.interferences}
         teeth |= {t for a in self.angles for t in a.teeth_3d}
+        teeth |= {o.tooth for sec in self.sections for o in sec.overlaps}
         return sorted(teeth)
 
     @property
@@ -158,6 +170,8 @@ class CheckResult:
                      + ("3D manifold3d: " + ('interference' if self.interference_3d else 'none')
                         + (f", max volume {max(a.volume_3d for a in self.angles):.3g} mm³" if self.angles else "")
                         if self.with_3d else "3D check skipped (--no-3d)"))
+        if self.sections:
+            lines.extend(self._section_lines())
         mc = self.min_clearance * 1e3
         mc_txt = f"{mc:.3f} µm" if abs(mc) >= 1e-3 else f"{mc:.1e} µm (flanks in contact)"
         lines.append(f"min clearance {mc_txt} at tooth {w.worst_tooth} ({w.worst_part}), "
@@ -172,6 +186,20 @@ class CheckResult:
             lines.append("WARNING: the 2D and 3D verdicts disagree (a penetration close to the tolerance?)")
         return "\n".join(lines)
 
+    def _section_lines(self) -> list[str]:
+        lines = [f"  sections across the face (z from the open end; coning {self.coning}, design section "
+                 f"z = {self.design_section_mm:g} mm):"]
+        for sec in self.sections:
+            mark = " (design)" if sec.design_section else ""
+            relief = (f", relief {sec.relief_depth * 1e3:.2f} µm" if sec.relief_depth else "")
+            where = ""
+            if sec.max_penetration > self.tolerance:
+                where = f"  INTERFERENCE, teeth {_list(sec.interfering_teeth, 8)}"
+            lines.append(f"    z = {sec.z:7.3f} mm  w0* = {sec.w0_coef:.4f}{mark}: penetration "
+                         f"{sec.max_penetration * 1e3:.3f} µm, min clearance {sec.min_clearance * 1e3:.3f} µm, "
+                         f"{sec.engaged_teeth} teeth in mesh{relief}{where}")
+        return lines
+
     # ------------------------------------------------------------------ JSON
     def to_json(self) -> dict:
         z0 = self.at_zero
@@ -184,6 +212,10 @@ class CheckResult:
             "interference": self.interference,
             "interference_2d": self.interference_2d,
             "interference_3d": self.interference_3d,
+            "interference_sections": self.interference_sections,
+            "design_section_mm": self.design_section_mm,
+            "coning": self.coning,
+            "sections": [sec.to_json() for sec in self.sections],
             "verdicts_agree": self.verdicts_agree,
             "tolerance_mm": self.tolerance,
             "mesh_gap_mm": self.mesh_gap,
@@ -251,7 +283,8 @@ def _list(teeth: list[int], limit: int = 12) -> str:
 
 def run_check(solution: Solution, angles: int | None = None, against: Solution | None = None,
               with_3d: bool = True, progress=None, workers: int | None = None,
-              sag: float | None = None, while_3d=None) -> CheckResult:
+              sag: float | None = None, while_3d=None, sections: bool = True,
+              tooth_polygon: np.ndarray | None = None) -> CheckResult:
     """Check the mesh of ``solution`` over one mesh period.
 
     Parameters
@@ -275,6 +308,12 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     sag : float, optional
         Largest chord sagitta of the polygons, mm (default: the design's ``check.interference_tol``
         / 20, so that two touching polygons can show at most a tenth of the tolerance as false overlap).
+    sections : bool
+        Also check ``check.sections`` transverse sections across the face, each at its own deformation
+        (:mod:`.sections`); False checks the design section only.
+    tooth_polygon : ndarray, optional
+        A relieved flexspline tooth in S1 in place of the tooth form's (:mod:`.relief`; used by the
+        section checks).
     while_3d : callable, optional
         ``while_3d(partial)`` is called once the 2D work is done, while the 3D workers still run, with
         a :class:`CheckResult` of the 2D results alone (``with_3d`` False, no 3D fields): the build
@@ -292,7 +331,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     sag = tol / SAG_PER_TOLERANCE if sag is None else float(sag)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    asm = Assembly(solution, against, sag=sag)
+    asm = Assembly(solution, against, sag=sag, tooth_polygon=tooth_polygon)
     # a backlash allowance opens every flank gap by up to half of it: a tooth still in mesh is within
     # check.mesh_gap of that opened flank
     mesh_gap = float(design.check.mesh_gap) + 0.5 * float(asm.cs.design.backlash)
@@ -322,7 +361,10 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         return CheckResult(design=design.name, against=None if against is None else against.design.name,
                            z_flex=asm.z_flex, z_circ=asm.z_circ, tolerance=tol, mesh_gap=mesh_gap, sag=sag,
                            angles=angles, at_zero=at_zero, with_3d=with_3d, width=width, times=times,
-                           assembly=asm, state_at_zero=states[0])
+                           sections=section_results, coning=design.coning if sections else "none",
+                           design_section_mm=design_z, assembly=asm, state_at_zero=states[0])
+    section_results: list = []
+    design_z = design_section_z(design) if sections else None
     t_clear = t_2d = 0.0
     try:
         t = time.perf_counter()
@@ -346,6 +388,11 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
                 progress("2D angles", k + 1, n)
         times["clearance and backlash"] = t_clear
         times["2D polygon overlap"] = t_2d
+        if sections:
+            t = time.perf_counter()
+            section_results = run_sections(solution, outcome(list(results), with_3d=False, times={}),
+                                           against=against, progress=progress)
+            times["sections"] = time.perf_counter() - t
         if while_3d is not None:
             t = time.perf_counter()
             while_3d(outcome(list(results), with_3d=False, times={}))

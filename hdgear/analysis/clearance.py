@@ -210,6 +210,42 @@ class ClearanceEngine:
         O, n = rot(state.origin), rot(state.axis)         # tooth frames in the frame of their space
         t = np.stack([-n[:, 1], n[:, 0]], -1)
 
+        local = state.teeth
+        if asm.tooth_polygon is not None:
+            left, right, tip = self._polygon_tooth(rot, local)
+        else:
+            left, right, tip = self._arc_tooth(rot, local, O, n, t)
+
+        # root lands → circular spline (each in the frame of its tooth's space)
+        L = state.lands
+        m = L.shape[1]
+        Lr = rot(L)
+        root = self.signed_distance_to_cs(Lr.reshape(-1, 2)).reshape(z, m).min(axis=1)
+        # and the circular spline's tooth-tip corners → the lands: a corner facing a land between two
+        # of its points is nearer than either (by up to a µm, issue 14)
+        root = np.minimum(root, self._corners_to_lands(Lr))
+
+        play_ccw, play_cw = self._play(rot, local, O, n)
+        r_out = np.hypot(local[..., 0], local[..., 1]).max(axis=1)
+        depth = r_out - asm.r_add
+        engaged = (depth > 0.0) & (np.minimum(left, right) < self.mesh_gap)
+        backlash = (play_ccw + play_cw) * self.r_pitch_circ
+        return ToothClearance(theta=state.theta, phi=state.phi, left=left, right=right, tip=tip, root=root,
+                              play_ccw=play_ccw, play_cw=play_cw, backlash=backlash, depth=depth,
+                              engaged=engaged)
+
+    def _polygon_tooth(self, rot, local):
+        """Flank and tip clearances of a relieved tooth: its polygon's vertices → the circular spline
+        (a relieved flank is no chain of arcs; its vertices lie on it, every chord within the sag)."""
+        z, k, _ = local.shape
+        a, b = self.asm.tip_span
+        dt = self.signed_distance_to_cs(rot(local).reshape(-1, 2)).reshape(z, k)
+        return dt[:, :a + 1].min(axis=1), dt[:, b:].min(axis=1), dt[:, a + 1:b].min(axis=1, initial=np.inf)
+
+    def _arc_tooth(self, rot, local, O, n, t):
+        """Flank and tip clearances of the tooth form's rigid tooth (exact arcs both ways)."""
+        asm = self.asm
+        z = asm.z_flex
         # circular spline → rigid tooth, in S1 of every tooth: (Zr, Nw)
         W = self.window
         rel_x = W[None, :, 0] - O[:, None, 0]
@@ -233,31 +269,12 @@ class ClearanceEngine:
                 np.minimum.at(side_best[k], k_t, on_axis)
 
         # flexspline corners → circular spline
-        local = state.teeth
         idx = self._corner_index
         Pc = rot(local[:, idx])                                     # (Zr, 4, 2)
         dc = self.signed_distance_to_cs(Pc.reshape(-1, 2)).reshape(z, 4)
         left = np.minimum(side_best[0], dc[:, :2].min(axis=1))
         right = np.minimum(side_best[2], dc[:, 2:].min(axis=1))
-        tip = side_best[1]
-
-        # root lands → circular spline (each in the frame of its tooth's space)
-        L = state.lands
-        m = L.shape[1]
-        Lr = rot(L)
-        root = self.signed_distance_to_cs(Lr.reshape(-1, 2)).reshape(z, m).min(axis=1)
-        # and the circular spline's tooth-tip corners → the lands: a corner facing a land between two
-        # of its points is nearer than either (by up to a µm, issue 14)
-        root = np.minimum(root, self._corners_to_lands(Lr))
-
-        play_ccw, play_cw = self._play(rot, local, O, n)
-        r_out = np.hypot(local[..., 0], local[..., 1]).max(axis=1)
-        depth = r_out - asm.r_add
-        engaged = (depth > 0.0) & (np.minimum(left, right) < self.mesh_gap)
-        backlash = (play_ccw + play_cw) * self.r_pitch_circ
-        return ToothClearance(theta=state.theta, phi=state.phi, left=left, right=right, tip=tip, root=root,
-                              play_ccw=play_ccw, play_cw=play_cw, backlash=backlash, depth=depth,
-                              engaged=engaged)
+        return left, right, side_best[1]
 
     def _nearest_feature(self, X, Y, on_root):
         """Signed distance of points (S1 of a tooth) to the tooth's nearest feature, its side, and which.
@@ -339,6 +356,10 @@ class ClearanceEngine:
         g_ccw = np.where(np.isnan(half), np.inf, half - psi)
         g_cw = np.where(np.isnan(half), np.inf, psi + half)
         ccw, cw = g_ccw.min(axis=1), g_cw.min(axis=1)
+        if self.asm.tooth_polygon is not None:          # a relieved tooth: its vertices only
+            ccw[~np.isfinite(ccw)] = np.nan
+            cw[~np.isfinite(cw)] = np.nan
+            return ccw, cw
         # the contact lies between vertices: refine on the exact arcs next to the few best vertices
         # (near a contact whose normal is close to radial, turning barely closes the gap, and the
         # vertices alone were up to 1 µm of backlash off)

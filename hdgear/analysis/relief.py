@@ -1,0 +1,370 @@
+"""Coning relief: each transverse section of a cup's flexspline tooth cleared of what the circular spline sweeps there.
+
+The circular spline is straight along the axis and conjugate to the design
+section only (:mod:`hdgear.geometry.coning`). In a section at z the flexspline
+runs at its own w0(z), and the circular spline's teeth, seen from the flexspline
+tooth as it passes through the mesh, sweep a region that reaches into the tooth
+(29 µm at the open end of the default cup). The relieved section is the tooth
+minus that region grown by an allowance c(z):
+
+* the placements: the tooth's frame in the frame of the circular-spline space it
+  sits in, for every tooth near the toothed ring, at ``angles`` wave-generator
+  angles over one mesh period (all teeth follow the same relative path, so these
+  sample it every period/angles/Zr or so: 0.3 µm of relative motion on the default);
+* d(P): the smallest signed distance of a tooth point P to the circular spline over
+  the placements (positive in free space), from the exact-vertex polygons of
+  :class:`~hdgear.analysis.clearance.ClearanceEngine`;
+* each point of the tooth's boundary (its exact-vertex polygon in S1, every chord
+  within the check's sag) moves inward along its normal by r(P) = c(z) − d(P)
+  where that is positive, and d is evaluated again at the moved point until the
+  moved boundary keeps c(z) from every placement to 1 nm (a few rounds: the normal
+  offset is exact to first order only);
+* c(z) = relief_clearance · |z − z_s| / (the larger distance from z_s to a face end):
+  nothing at the design section, so the conjugate contact there stays, the full
+  allowance at the farther face end.
+
+The result is the boundary of every relieved section as the same points, in the
+same order, as the unrelieved tooth (pieces by the tooth's arcs, so the CAD lofts
+one surface per flank arc), and the relief removed at each point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ..errors import DesignError
+from ..geometry.coning import Coning
+from ..geometry.gears import flexspline_tooth_segments
+from ..solution import Solution, solve
+from .assembly import Assembly, densify_arc, mesh_period
+
+__all__ = ["RelievedSection", "Relief", "relief_of"]
+
+#: Rounds of normal offset and re-evaluation; the residual is under a nanometre after two or three.
+MAX_ROUNDS = 8
+#: Stop when no point of the moved boundary is nearer the circular spline than c(z) by more than this, mm.
+CONVERGED = 1e-6
+#: Placements per mesh period (wave-generator angles) of the relief's swept region.
+RELIEF_ANGLES = 64
+#: The coarse pass of :meth:`_Swept.nearest` takes every STRIDE-th placement (in order of φ).
+STRIDE = 4
+#: Teeth whose outermost point is this far below the circular spline's tip circle (mm) are out of reach.
+REACH_MARGIN = 0.05
+
+
+@dataclass(frozen=True)
+class RelievedSection:
+    """One transverse section of the relieved flexspline tooth (S1 of the tooth, mm).
+
+    Attributes
+    ----------
+    z : float
+        Axial position, mm from the open end.
+    w0_coef : float
+        The section's radial deformation coefficient.
+    allowance : float
+        c(z), the clearance the relief leaves, mm.
+    points : ndarray, shape (K, 2)
+        The relieved boundary, left root corner C → right root corner C, point for point the
+        unrelieved tooth's (:attr:`Relief.base`).
+    relief : ndarray, shape (K,)
+        How far each flank point moved along its normal, mm (0 where the tooth is kept, and on the
+        tip land, whose points stay on its circle between the cut-back corners).
+    clearance : float
+        The smallest distance from the relieved boundary to the circular spline over the placements,
+        mm (about c(z); negative only for a flank the relief did not reach).
+    unrelieved_clearance : float
+        The same for the unrelieved tooth (negative: the section interferes without relief).
+    """
+
+    z: float
+    w0_coef: float
+    allowance: float
+    points: np.ndarray
+    relief: np.ndarray
+    clearance: float
+    unrelieved_clearance: float
+    base: np.ndarray = field(repr=False, compare=False, default=None)
+
+    @property
+    def depth(self) -> float:
+        """The relief's thickness: the farthest any point of the unrelieved boundary lies from the relieved
+        one, mm (the removed material's thickness; the normal offset :attr:`relief` can be larger where
+        the swept region meets the flank obliquely)."""
+        if not self.relief.any():
+            return 0.0
+        return float(_distance_to_polyline(self.base, self.points).max())
+
+    @property
+    def relieved_span(self) -> tuple[int, int] | None:
+        """First and last point index with relief, or None."""
+        k = np.nonzero(self.relief > 0.0)[0]
+        return None if k.size == 0 else (int(k[0]), int(k[-1]))
+
+
+class Relief:
+    """The relieved tooth of a cup flexspline at ``zs`` (default: the design's relief sections).
+
+    Parameters
+    ----------
+    solution : Solution
+        The design (its circular spline is the one every section meets).
+    zs : sequence of float, optional
+        Sections, mm from the open end (default :meth:`Coning.sections` with
+        ``[flexspline] relief_sections``).
+    angles : int
+        Wave-generator angles per mesh period of the placements.
+    sag : float, optional
+        Chord sag of the tooth polygon (default the check's: interference_tol / 20).
+    """
+
+    def __init__(self, solution: Solution, zs=None, angles: int = RELIEF_ANGLES, sag: float | None = None):
+        from .check import SAG_PER_TOLERANCE        # local: check imports this module
+        d = solution.design
+        self.solution = solution
+        self.coning = Coning.of(d)
+        self.angles = int(angles)
+        self.sag = float(d.check.interference_tol) / SAG_PER_TOLERANCE if sag is None else float(sag)
+        self.clearance = float(d.relief_clearance)
+        self.zs = np.asarray(self.coning.sections(d.flexspline.relief_sections, "flexspline.relief_sections") if zs is None else zs, float)
+        self.mesh_gap = float(d.check.mesh_gap)
+
+    # ------------------------------------------------------------------ the unrelieved tooth
+    @cached_property
+    def base(self) -> np.ndarray:
+        """The unrelieved tooth boundary in S1 (K, 2): the check's polygon, every vertex exact."""
+        return Assembly(self.solution, sag=self.sag).local_tooth
+
+    @cached_property
+    def pieces(self) -> list[tuple[int, int, str]]:
+        """(first, last, label) point index of each arc of the tooth in :attr:`base`, in order."""
+        segs = flexspline_tooth_segments(self.solution.tooth, self.solution.kinematics.r_m, 9)
+        out, k = [], 0
+        for seg in segs:
+            n = len(densify_arc(seg, self.sag)) - 1
+            out.append((k, k + n, seg.label))
+            k += n
+        if k != len(self.base) - 1:
+            raise AssertionError("the tooth's pieces do not tile its polygon")
+        return out
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        """Outward unit normals of :attr:`base` (left of travel): the mean of both sides where two flank
+        arcs meet (tangent there), the flank's own at a tip corner A (the tip land is not offset)."""
+        P = self.base
+        N = np.zeros_like(P)
+        for a, b, label in self.pieces:
+            if label == "tip-land":
+                continue
+            t = np.gradient(P[a:b + 1], axis=0)
+            n = np.stack([-t[:, 1], t[:, 0]], -1)
+            N[a:b + 1] += n / np.linalg.norm(n, axis=1)[:, None]
+        a, b = self.tip_span
+        radial = P[a + 1:b] - np.array([0.0, -self.solution.kinematics.r_m])
+        N[a + 1:b] = radial                        # not used: the tip land stays on its circle
+        return N / np.linalg.norm(N, axis=1)[:, None]
+
+    @cached_property
+    def tip_span(self) -> tuple[int, int]:
+        """Point indices of the corners A (the tip land's ends) in :attr:`base`."""
+        a, b, _ = next(p for p in self.pieces if p[2] == "tip-land")
+        return a, b
+
+    @cached_property
+    def tip_circle(self) -> tuple[np.ndarray, float]:
+        """The tip land's circle in S1: centre (the undeformed gear centre) and radius."""
+        c = np.array([0.0, -self.solution.kinematics.r_m])
+        return c, float(np.linalg.norm(self.base[self.tip_span[0]] - c))
+
+    def allowance(self, z: float) -> float:
+        """c(z): 0 at the design section, relief_clearance at the face end farther from it."""
+        c = self.coning
+        far = max(c.design_z, c.width - c.design_z)
+        return 0.0 if far <= 0.0 else self.clearance * abs(z - c.design_z) / far
+
+    # ------------------------------------------------------------------ sections
+    @cached_property
+    def sections(self) -> list[RelievedSection]:
+        return [self.section(float(z)) for z in self.zs]
+
+    @cached_property
+    def _interpolant(self):
+        from scipy.interpolate import PchipInterpolator
+        if len(self.zs) < 2:
+            return None
+        return PchipInterpolator(self.zs, np.stack([s.points for s in self.sections]), axis=0, extrapolate=False)
+
+    def tooth_at(self, z: float) -> tuple[np.ndarray, tuple[float, float]]:
+        """The relieved tooth at any ``z`` on the face (K, 2) in S1, and (its relief thickness, the
+        allowance c(z)), mm.
+
+        Between the relief's sections each point's coordinates follow the shape-preserving cubic
+        (PCHIP: C1, and between its two neighbouring sections' values, so never a relief shallower than
+        both) through its positions in the sections; the part's flank surfaces follow the same law.
+        """
+        for sec in self.sections:
+            if sec.z == z:
+                return sec.points, (sec.depth, sec.allowance)
+        f = self._interpolant
+        if f is None or not self.zs[0] <= z <= self.zs[-1]:
+            raise ValueError(f"z = {z} mm lies off the relieved face [{self.zs[0]}, {self.zs[-1]}]")
+        P = f(z)
+        depth = float(_distance_to_polyline(self.base, P).max())
+        return P, (depth if depth > 1e-9 else 0.0, self.allowance(z))
+
+    def section(self, z: float) -> RelievedSection:
+        """The relieved tooth at ``z``.
+
+        The flank points (the corners A included, the root corners C not: the root land is the wall,
+        which is not relieved) move along their normals; where a corner A moves, the relieved flank
+        is carried on along its tangent to the tip circle, and that point is the new corner, the tip
+        land's points spread evenly between the two corners on the circle. The last round measures
+        every point at every placement.
+        """
+        sol_z = section_solution(self.solution, self.coning, z)
+        c = self.allowance(z)
+        w = float(self.coning.w0_coef_at(z))
+        P0, N = self.base, self.normals
+        a, b = self.tip_span
+        movable = np.ones(len(P0), bool)
+        movable[[0, -1]] = False                   # the root corners C
+        movable[a + 1:b] = False                   # the tip land's interior: placed on its circle
+        sw = _Swept(self, sol_z)
+        d0 = sw.nearest(P0)
+        r = np.where(movable, np.maximum(0.0, c - d0), 0.0)
+        if z == self.coning.design_z or not r.any():
+            return RelievedSection(z, w, c, P0.copy(), np.zeros(len(P0)), float(d0.min()), float(d0.min()), P0)
+        extra = np.zeros(2)                        # how far each new corner is moved on along the tip circle
+        for _ in range(MAX_ROUNDS):
+            P = self._relieved(r, extra)
+            short = c - sw.nearest(P)
+            if short.max() <= CONVERGED:
+                break
+            r = np.where(movable & (short > 0.0), r + short, r)
+            tip_short = short[a:b + 1]
+            for side, part in ((0, tip_short[: len(tip_short) // 2 + 1]), (1, tip_short[len(tip_short) // 2:])):
+                if part.max() > 0.0:
+                    extra[side] += 2.0 * part.max()
+        P = self._relieved(r, extra)
+        final = float(sw.all(P).min())          # every placement, not only the nearest ones: the check
+        return RelievedSection(z, w, c, P, r, final, float(d0.min()), P0)
+
+    def _relieved(self, r: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        """The boundary with the flank points moved by ``r`` and the tip land cut back to the relieved
+        flanks (and ``extra`` further along its circle, left and right)."""
+        P = self.base - r[:, None] * self.normals
+        a, b = self.tip_span
+        centre, radius = self.tip_circle
+        ang = np.arctan2(P[a:b + 1, 1] - centre[1], P[a:b + 1, 0] - centre[0])   # left corner's is larger
+        lo, hi = ang[-1], ang[0]
+        for side, k, inward in ((0, a, a - 1), (1, b, b + 1)):
+            if r[k] <= 0.0 and extra[side] <= 0.0:
+                continue
+            u = P[k] - P[inward]
+            u /= np.linalg.norm(u)
+            q = P[k] - centre
+            # |q + s·u| = radius, s ≥ 0: the relieved flank carried on to the tip circle
+            bq = float(q @ u)
+            s = -bq + np.sqrt(max(bq * bq - (q @ q - radius * radius), 0.0))
+            T = P[k] + s * u
+            t_ang = float(np.arctan2(T[1] - centre[1], T[0] - centre[0])) + (-1.0 if side == 0 else 1.0) * \
+                extra[side] / radius
+            if side == 0:
+                hi = min(hi, t_ang)
+            else:
+                lo = max(lo, t_ang)
+        if lo >= hi:
+            raise DesignError("flexspline.relief_clearance", self.clearance,
+                              "the coning relief cuts the flexspline tooth's whole tip land away: the design "
+                              "section is too far from a face end for this tooth (set flexspline.design_section "
+                              "nearer the middle, or coning = \"none\")")
+        t = np.linspace(hi, lo, b - a + 1)
+        P[a:b + 1] = centre + radius * np.stack([np.cos(t), np.sin(t)], -1)
+        return P
+
+class _Swept:
+    """The placements of one section and the signed distance of tooth points (S1) to the circular spline
+    at them.
+
+    A placement is a tooth's frame in the frame of the circular-spline space it sits in. It depends on
+    the tooth's polar angle φ from the major axis alone, and is the same at φ and φ + π (the neutral
+    curve is two-lobed and Zc − Zr even), so the teeth of one lobe over one mesh period sample the whole
+    relative path; they are kept in order of φ.
+    """
+
+    def __init__(self, relief: Relief, sol_z: Solution):
+        from .clearance import ClearanceEngine
+        asm = Assembly(sol_z, relief.solution, sag=relief.sag)
+        self.engine = ClearanceEngine(asm, relief.mesh_gap)
+        Os, ns, phis = [], [], []
+        r_reach = asm.r_add - REACH_MARGIN
+        h_tip = float(relief.base[:, 1].max())
+        for theta in np.arange(relief.angles) * mesh_period(asm.z_circ) / relief.angles:
+            O, n, phi = sol_z.tooth_frames(float(theta))
+            space = np.rint((theta + phi) / asm.pitch_circ).astype(int) % asm.z_circ
+            keep = (np.einsum("ij,ij->i", O, n) + h_tip > r_reach) & (phi >= -np.pi / 2) & (phi < np.pi / 2)
+            alpha = space[keep] * asm.pitch_circ
+            ca, sa = np.cos(alpha), np.sin(alpha)
+            rot = lambda v: np.stack([ca * v[:, 0] + sa * v[:, 1], -sa * v[:, 0] + ca * v[:, 1]], -1)  # noqa: E731
+            Os.append(rot(O[keep]))
+            ns.append(rot(n[keep]))
+            phis.append(phi[keep])
+        order = np.argsort(np.concatenate(phis))
+        self.O = np.concatenate(Os)[order]
+        self.n = np.concatenate(ns)[order]
+
+    def _at(self, O, n, P) -> np.ndarray:
+        t = np.stack([-n[..., 1], n[..., 0]], -1)
+        G = O + P[..., 0, None] * t + P[..., 1, None] * n
+        return self.engine.signed_distance_to_cs(G.reshape(-1, 2)).reshape(G.shape[:-1])
+
+    def all(self, P: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
+        """Signed distance of every point at every placement (or at placements ``k``), (placements, points)."""
+        k = np.arange(len(self.O)) if k is None else k
+        out = np.empty((len(k), len(P)))
+        step = max(1, 200_000 // max(1, len(P)))
+        for a in range(0, len(k), step):
+            kk = k[a:a + step]
+            out[a:a + step] = self._at(self.O[kk, None, :], self.n[kk, None, :], P[None])
+        return out
+
+    def nearest(self, P: np.ndarray) -> np.ndarray:
+        """Each point's smallest signed distance over the placements, (points,): every STRIDE-th placement
+        first, then every placement next to each point's three best of those."""
+        if len(self.O) == 0:
+            return np.full(len(P), np.inf)
+        coarse = np.arange(0, len(self.O), STRIDE)
+        D = self.all(P, coarse)
+        best = coarse[np.argsort(D, axis=0)[:3]]                                  # (3, points)
+        near = (best[:, None, :] + np.arange(-STRIDE, STRIDE + 1)[None, :, None]).reshape(-1, len(P))
+        near = np.clip(near, 0, len(self.O) - 1)
+        return np.minimum(D.min(axis=0), self._at(self.O[near], self.n[near],
+                                                  np.broadcast_to(P, near.shape + (2,))).min(axis=0))
+
+
+def section_solution(solution: Solution, coning: Coning, z: float) -> Solution:
+    """The design solved at the section ``z`` (its own w0; the design itself at the design section)."""
+    dz = coning.section_design(solution.design, z)
+    if dz is solution.design:
+        return solution
+    return solution.shared(("section", float(dz.wave.w0_coef)), lambda: solve(dz))
+
+
+def relief_of(solution: Solution) -> Relief | None:
+    """The design's relief (computed once per solution), or None where it has none (a ring, coning none)."""
+    d = solution.design
+    if d.flexspline.type != "cup" or d.coning != "relief":
+        return None
+    return solution.shared("relief", lambda: Relief(solution))
+
+
+def _distance_to_polyline(P: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """Distance of each point to the open polyline ``L`` (both (n, 2))."""
+    a, d = L[:-1], np.diff(L, axis=0)
+    v = P[:, None, :] - a[None]
+    u = np.clip(np.einsum("pki,ki->pk", v, d) / np.einsum("ki,ki->k", d, d), 0.0, 1.0)
+    return np.linalg.norm(v - u[..., None] * d[None], axis=2).min(axis=1)
