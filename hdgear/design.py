@@ -103,7 +103,7 @@ class FlexsplineParams:
     coning: str | None = _f(None, "", "cup: relief (each section of the tooth cleared of what the circular "
                             "spline sweeps there) or none (a straight tooth); default relief for a cup, none "
                             "for a ring", choices=("relief", "none"))
-    relief_sections: int = _f(9, "", "cup with coning = relief: transverse sections the relief is solved in, "
+    relief_sections: int = _f(5, "", "cup with coning = relief: transverse sections the relief is solved in, "
                               "evenly over the face, both ends included (the design section is added when it "
                               "is not among them); the flanks are lofted through them")
     relief_clearance: float | None = _f(None, "mm", "cup with coning = relief: clearance left at the face end "

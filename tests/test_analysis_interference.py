@@ -1,5 +1,8 @@
 """Interference, 2D and 3D: none for the paper's design, caught (teeth and angle named) for broken
-ones, the two verdicts equal on a sweep of designs, and the 3D volume equal to the 2D area × width."""
+ones, the two verdicts equal on a sweep of designs, and the 3D volume equal to the 2D area × width.
+
+These are the design section's checks (``sections=False``): the sections across a cup's face are
+tests/test_coning.py's."""
 
 from __future__ import annotations
 
@@ -35,7 +38,7 @@ def test_3d_volume_is_the_2d_area_times_the_width(default_check):
 @pytest.fixture(scope="module")
 def w0_against_default(solution):
     fs = solve(default_design().with_changes(name="w0-110", wave={"w0_coef": 1.10}))
-    return run_check(fs, angles=4, against=solution)
+    return run_check(fs, angles=4, against=solution, sections=False)
 
 
 def test_bigger_deformation_against_the_default_ring_is_caught(w0_against_default):
@@ -59,7 +62,7 @@ def test_bigger_deformation_against_the_default_ring_is_caught(w0_against_defaul
 
 def test_negative_addendum_clearance_is_caught():
     sol = solve(default_design().with_changes(name="tight", circular_spline={"addendum_clearance": -0.02}))
-    r = run_check(sol, angles=3)
+    r = run_check(sol, angles=3, sections=False)
     assert r.interference_2d and r.interference_3d
     deepest = max(r.interferences, key=lambda o: o.depth)
     # the circular spline's tips sit 20 µm inside the flexspline's root at the major axis
@@ -92,7 +95,7 @@ def test_2d_and_3d_verdicts_agree_on_a_sweep(name, changes, against, broken, sol
     else:
         sol = solve(default_design().with_changes(**changes)) if changes else solution
     other = solution if against == "paper" else None
-    r = run_check(sol, angles=3, against=other)
+    r = run_check(sol, angles=3, against=other, sections=False)
     assert r.verdicts_agree, (name, r.to_json()["max_penetration_2d_mm"], r.to_json()["max_penetration_3d_mm"])
     assert r.interference == broken, name
     for a in r.angles:
@@ -131,7 +134,7 @@ def test_a_failed_manifold_status_raises_kernel_error():
 @pytest.mark.full    # test_mesh_workers holds the pool against one process in the fast suite
 def test_forked_workers_give_the_same_result_as_one_process(solution):
     fs = solve(default_design().with_changes(wave={"w0_coef": 1.10}))
-    a = run_check(fs, angles=3, against=solution, workers=0)
-    b = run_check(fs, angles=3, against=solution, workers=2)
+    a = run_check(fs, angles=3, against=solution, workers=0, sections=False)
+    b = run_check(fs, angles=3, against=solution, workers=2, sections=False)
     assert [x.volume_3d for x in a.angles] == pytest.approx([x.volume_3d for x in b.angles], rel=1e-12)
     assert [x.depth_3d for x in a.angles] == [x.depth_3d for x in b.angles]

@@ -67,7 +67,9 @@ def test_init_from_another_design_shows_that_designs_derived_values(tmp_path):
     d = load_design(path)
     assert d.derived == other.derived
     for key, value in other.resolved_values()["flexspline"].items():
-        if getattr(other.flexspline, key) is None:                   # derived: shown commented out
+        if getattr(other.flexspline, key) is None and isinstance(value, str):
+            assert f'# {key} = "{value}"' in text, key
+        elif getattr(other.flexspline, key) is None:                 # derived: shown commented out
             assert f"# {key} = {value:.10g}".rstrip("0").rstrip(".") in text or f"# {key} = {value}" in text, key
 
 

@@ -107,13 +107,21 @@ class Assembly:
     """
 
     def __init__(self, flexspline: Solution, circular_spline: Solution | None = None,
-                 sag: float = DEFAULT_SAG, tooth_polygon: np.ndarray | None = None):
+                 sag: float = DEFAULT_SAG, tooth_polygon: np.ndarray | None = None,
+                 samples: tuple[int, int] | None = None, tip_span: tuple[int, int] | None = None):
         self.fs = flexspline
         self.cs = circular_spline if circular_spline is not None else flexspline
         self.sag = float(sag)
-        #: a relieved tooth (:mod:`.relief`) in place of the tooth form's: the same points moved, so
-        #: :attr:`tip_span` still holds; its chords are not on the form's arcs
+        #: a relieved tooth (:mod:`.relief`) in place of the tooth form's, with the indices of its tip
+        #: corners (``tip_span``); its chords are not on the form's arcs
         self.tooth_polygon = None if tooth_polygon is None else np.asarray(tooth_polygon, float)
+        if self.tooth_polygon is not None:
+            if tip_span is None:
+                raise ValueError("a tooth polygon needs its tip_span")
+            self.tip_span = tuple(tip_span)
+        #: (points per root land, points of the inner wall), to give the sections of a coned cup the
+        #: same points (default: enough for the sag on this section's curvature)
+        self.samples = samples
         g1, g2 = self.fs.design.gear, self.cs.design.gear
         for name in ("module", "z_flex", "z_circ"):
             if getattr(g1, name) != getattr(g2, name):
@@ -168,6 +176,8 @@ class Assembly:
     @cached_property
     def land_samples(self) -> int:
         """Points per deformed root land, enough for the sag on the wall's curvature."""
+        if self.samples is not None:
+            return int(self.samples[0])
         t = self.fs.tooth
         span = 2.0 * np.pi * self.kin.r_m / self.z_flex
         r_small = self.kin.curve.b ** 2 / self.kin.curve.a + t.y_root   # smallest radius of curvature, roughly
@@ -186,6 +196,8 @@ class Assembly:
 
     @cached_property
     def _wall_samples(self) -> int:
+        if self.samples is not None:
+            return int(self.samples[1])
         r = self.kin.r_m - self.fs.tooth.y_root
         n = int(np.ceil(2.0 * np.pi * r / chord_for_sag(self.kin.curve.b ** 2 / self.kin.curve.a - 1.0, self.sag)))
         return n + n % 2          # even: the wall's samples come in pairs half a turn apart

@@ -61,6 +61,7 @@ class AngleResult:
     depth_3d: float | None = None
     pieces_3d: list = field(default_factory=list)
     teeth_3d: list = field(default_factory=list)     # the flexspline tooth of each 3D piece
+    flanks_3d: list = field(default_factory=list)    # and which of its sides ("left", "right") it is on
 
 
 @dataclass
@@ -141,10 +142,23 @@ class CheckResult:
 
     @property
     def interferences_3d(self) -> list[dict]:
-        """The 3D pieces deeper than the tolerance: angle, tooth, volume and centre."""
-        return [{"theta_deg": float(np.degrees(a.theta)), "tooth": int(t), "volume_mm3": p[0],
-                 "at_mm": [p[1], p[2]]}
-                for a in self.angles for p, t in zip(a.pieces_3d, a.teeth_3d)]
+        """The 3D pieces deeper than the tolerance: angle, tooth, flank, volume, centre and, for a coned
+        cup, the axial extent (z from the open end), the depth and the z of the deepest slice."""
+        out = []
+        for a in self.angles:
+            for p, t, f in zip(a.pieces_3d, a.teeth_3d, a.flanks_3d or [None] * len(a.pieces_3d)):
+                item = {"theta_deg": float(np.degrees(a.theta)), "tooth": int(t), "flank": f,
+                        "volume_mm3": p[0], "at_mm": [p[1], p[2]]}
+                if len(p) > 3:
+                    item.update(z_mm=[p[3], p[4]], depth_mm=p[5], deepest_at_z_mm=p[6])
+                out.append(item)
+        return out
+
+    @property
+    def teeth_only_3d(self) -> list[int]:
+        """Teeth the 3D check finds interfering and no 2D section does."""
+        seen = {o.tooth for o in self.interferences} | {o.tooth for sec in self.sections for o in sec.overlaps}
+        return sorted({t for a in self.angles for t in a.teeth_3d} - seen)
 
     def summary(self) -> str:
         """A few lines: the verdict, the worst case and the teeth in mesh."""
@@ -233,6 +247,7 @@ class CheckResult:
                       "clearance_mm": w.min_clearance},
             "worst_interference": None if deepest is None else deepest.to_json(),
             "interfering_teeth": self.interfering_teeth,
+            "teeth_only_3d": self.teeth_only_3d if self.with_3d else None,
             "interferences": [o.to_json() for o in self.interferences[:500]],
             "interferences_3d": self.interferences_3d[:500],
             "engaged_teeth": int(self.angles[0].engaged),
@@ -284,7 +299,7 @@ def _list(teeth: list[int], limit: int = 12) -> str:
 def run_check(solution: Solution, angles: int | None = None, against: Solution | None = None,
               with_3d: bool = True, progress=None, workers: int | None = None,
               sag: float | None = None, while_3d=None, sections: bool = True,
-              tooth_polygon: np.ndarray | None = None) -> CheckResult:
+              tooth_polygon: np.ndarray | None = None, tip_span: tuple[int, int] | None = None) -> CheckResult:
     """Check the mesh of ``solution`` over one mesh period.
 
     Parameters
@@ -331,7 +346,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     sag = tol / SAG_PER_TOLERANCE if sag is None else float(sag)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    asm = Assembly(solution, against, sag=sag, tooth_polygon=tooth_polygon)
+    asm = Assembly(solution, against, sag=sag, tooth_polygon=tooth_polygon, tip_span=tip_span)
     # a backlash allowance opens every flank gap by up to half of it: a tooth still in mesh is within
     # check.mesh_gap of that opened flank
     mesh_gap = float(design.check.mesh_gap) + 0.5 * float(asm.cs.design.backlash)
@@ -371,9 +386,16 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         states = [asm.state(float(theta)) for theta in thetas]
         times["assembled states"] = time.perf_counter() - t
         if pool is not None:            # the 3D work starts in its own processes, the 2D goes on here
-            for state in states:
-                pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
+            t = time.perf_counter()
+            coned = coned_sections(solution, asm, thetas, against) if sections and asm.fs.design.flexspline.type \
+                == "cup" else None
+            for k, state in enumerate(states):
+                if coned is None:
+                    pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
+                else:
+                    pool.submit(state.theta, coned[0][k], coned[1][k], False)
             pool.start()
+            times["3D sections"] = time.perf_counter() - t
         for k, state in enumerate(states):
             t = time.perf_counter()
             c = engine.evaluate(state)
@@ -402,7 +424,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
             inter = pool.results(progress)
             times["3D manifold3d (waiting)"] = time.perf_counter() - t
             results = [replace(r, volume_3d=i.volume, depth_3d=i.depth, pieces_3d=i.pieces,
-                               teeth_3d=_teeth_of_pieces(i.pieces, state))
+                               teeth_3d=_teeth_of_pieces(i.pieces, state),
+                               flanks_3d=_flanks_of_pieces(i.pieces, state))
                        for r, i, state in zip(results, inter, states)]
     finally:
         if pool is not None:
@@ -415,15 +438,63 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
 SAG_PER_TOLERANCE = 20.0
 
 
+def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
+    """The deformed transverse sections of a cup's toothed rim for the 3D check, at every angle.
+
+    Sections at the relief's sections (coning relief) or the check's (coning none), and midway between
+    neighbours; each is the 2D assembled state at that section's deformation (the relieved tooth
+    there), with the points of the design section's state (:class:`Assembly` ``samples``), and each
+    point lifted along the axis by the teeth's lean: a point h above the neutral layer, where the
+    radial deformation is w and falls to 0 at the diaphragm's plane z_p, moves by h·w / (z_p − z).
+
+    Returns (outlines, walls): per angle, arrays (L, N, 3) and (L, M, 3).
+    """
+    from ..geometry.coning import Coning
+    from .relief import relief_of, section_solution
+    d = solution.design
+    coning = Coning.of(d)
+    relief = relief_of(solution)
+    base = relief.zs if relief is not None else coning.sections(d.check.sections)
+    zs = np.sort(np.r_[base, (base[1:] + base[:-1]) / 2.0])
+    samples = (asm.land_samples, asm._wall_samples)
+    outlines = [[] for _ in thetas]
+    walls = [[] for _ in thetas]
+    r_m = asm.kin.r_m
+    for z in zs:
+        sol_z = section_solution(solution, coning, float(z))
+        tooth = None if relief is None else relief.tooth_at(float(z))[0]
+        az = Assembly(sol_z, against, sag=asm.sag, tooth_polygon=tooth, samples=samples,
+                      tip_span=None if relief is None else relief.tip_span)
+        for k, theta in enumerate(thetas):
+            st = az.state(float(theta))
+            for P, out in ((st.outline, outlines[k]), (st.inner_wall, walls[k])):
+                phi = np.arctan2(P[:, 1], P[:, 0]) - theta
+                rho = sol_z.kinematics.curve.radius(phi, order=0)[0]
+                lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - r_m) / (coning.pivot - z)
+                out.append(np.column_stack([P, z + lift]))
+    return [np.stack(o) for o in outlines], [np.stack(w) for w in walls]
+
+
 def _teeth_of_pieces(pieces: list, state) -> list[int]:
     """The flexspline tooth nearest in angle to each 3D piece's centre (x, y) at this state."""
     if not pieces:
         return []
     glob = np.asarray(state.theta + state.phi, float)
     out = []
-    for _, x, y in pieces:
+    for _, x, y, *_rest in pieces:
         d = np.angle(np.exp(1j * (np.arctan2(y, x) - glob)))
         out.append(int(np.argmin(np.abs(d))))
+    return out
+
+
+def _flanks_of_pieces(pieces: list, state) -> list[str]:
+    """Which side of its tooth's axis each 3D piece's centre lies on: "right" on the tooth's +X1 side."""
+    teeth = _teeth_of_pieces(pieces, state)
+    out = []
+    for p, i in zip(pieces, teeth):
+        n = state.axis[i]
+        side = (p[1] - state.origin[i][0]) * -n[1] + (p[2] - state.origin[i][1]) * n[0]
+        out.append("right" if side > 0.0 else "left")
     return out
 
 

@@ -38,7 +38,10 @@ import numpy as np
 from ..errors import DesignError
 from ..geometry.coning import Coning
 from ..geometry.gears import flexspline_tooth_segments
-from ..solution import Solution, solve
+from ..geometry.envelope import Envelope
+from ..geometry.neutral import Kinematics
+from ..geometry.tooth import tooth_form
+from ..solution import Solution
 from .assembly import Assembly, densify_arc, mesh_period
 
 __all__ = ["RelievedSection", "Relief", "relief_of"]
@@ -48,7 +51,12 @@ MAX_ROUNDS = 8
 #: Stop when no point of the moved boundary is nearer the circular spline than c(z) by more than this, mm.
 CONVERGED = 1e-6
 #: Placements per mesh period (wave-generator angles) of the relief's swept region.
-RELIEF_ANGLES = 64
+RELIEF_ANGLES = 32
+#: mm: the relieved flank's direction at a tip corner is taken over this length
+TANGENT_BASE = 0.01
+#: Chords of the arcs the relief reaches are this many times shorter than the check's (their sag a
+#: REFINE² part of it).
+REFINE = 3
 #: The coarse pass of :meth:`_Swept.nearest` takes every STRIDE-th placement (in order of φ).
 STRIDE = 4
 #: Teeth whose outermost point is this far below the circular spline's tip circle (mm) are out of reach.
@@ -134,51 +142,76 @@ class Relief:
 
     # ------------------------------------------------------------------ the unrelieved tooth
     @cached_property
-    def base(self) -> np.ndarray:
-        """The unrelieved tooth boundary in S1 (K, 2): the check's polygon, every vertex exact."""
-        return Assembly(self.solution, sag=self.sag).local_tooth
+    def _layout(self) -> tuple[np.ndarray, list[tuple[int, int, str]]]:
+        """The unrelieved tooth's points and pieces: the check's polygon, every vertex exact, with the
+        chords of every arc that the relief reaches REFINE times shorter.
 
-    @cached_property
+        A relieved flank follows the path of the circular spline's tooth tip across the tooth, which
+        curves more tightly than the tooth's arcs (0.25 mm radius on a module-1 tooth): at the check's
+        chord lengths its polygon would cut into that path by up to 0.3 µm. Which arcs are reached is
+        found on the check's polygon at the face end farther from the design section."""
+        plain = self._outline(frozenset())
+        c = self.coning
+        far = max(self.zs, key=lambda z: abs(z - c.design_z))
+        if far == c.design_z:
+            return plain
+        trial = self._section(float(far), *plain)
+        reached = frozenset(i for i, (a, b, _) in enumerate(plain[1]) if trial.relief[a:b + 1].any())
+        return self._outline(reached) if reached else plain
+
+    def _outline(self, refine: frozenset) -> tuple[np.ndarray, list[tuple[int, int, str]]]:
+        segs = flexspline_tooth_segments(self.solution.tooth, self.solution.kinematics.r_m, 9)
+        parts, pieces, k = [], [], 0
+        for i, seg in enumerate(segs):
+            P = densify_arc(seg, self.sag / REFINE ** 2 if i in refine else self.sag)
+            parts.append(P[:-1])
+            pieces.append((k, k + len(P) - 1, seg.label))
+            k += len(P) - 1
+        return np.concatenate(parts + [segs[-1].points[-1:]]), pieces
+
+    @property
+    def base(self) -> np.ndarray:
+        """The unrelieved tooth boundary in S1 (K, 2), left root corner C to right root corner C."""
+        return self._layout[0]
+
+    @property
     def pieces(self) -> list[tuple[int, int, str]]:
         """(first, last, label) point index of each arc of the tooth in :attr:`base`, in order."""
-        segs = flexspline_tooth_segments(self.solution.tooth, self.solution.kinematics.r_m, 9)
-        out, k = [], 0
-        for seg in segs:
-            n = len(densify_arc(seg, self.sag)) - 1
-            out.append((k, k + n, seg.label))
-            k += n
-        if k != len(self.base) - 1:
-            raise AssertionError("the tooth's pieces do not tile its polygon")
-        return out
+        return self._layout[1]
 
-    @cached_property
+    @property
     def normals(self) -> np.ndarray:
-        """Outward unit normals of :attr:`base` (left of travel): the mean of both sides where two flank
-        arcs meet (tangent there), the flank's own at a tip corner A (the tip land is not offset)."""
-        P = self.base
+        """Outward unit normals of :attr:`base` (see :func:`_normals`)."""
+        return self._geometry(*self._layout)[0]
+
+    @property
+    def tip_span(self) -> tuple[int, int]:
+        """Point indices of the corners A (the tip land's ends) in :attr:`base`."""
+        return self._geometry(*self._layout)[1]
+
+    def _geometry(self, P, pieces):
+        """(normals, tip span, tip circle) of a tooth polygon and its pieces.
+
+        Normals are outward (left of travel): the mean of both sides where two flank arcs meet
+        (tangent there), the flank's own at a tip corner A (the tip land is not offset). The tip
+        circle is the tip land's: about the undeformed gear centre."""
+        key = (id(P), len(P))
+        if getattr(self, "_geometry_key", None) == key:
+            return self._geometry_value
         N = np.zeros_like(P)
-        for a, b, label in self.pieces:
+        for a, b, label in pieces:
             if label == "tip-land":
                 continue
             t = np.gradient(P[a:b + 1], axis=0)
             n = np.stack([-t[:, 1], t[:, 0]], -1)
             N[a:b + 1] += n / np.linalg.norm(n, axis=1)[:, None]
-        a, b = self.tip_span
-        radial = P[a + 1:b] - np.array([0.0, -self.solution.kinematics.r_m])
-        N[a + 1:b] = radial                        # not used: the tip land stays on its circle
-        return N / np.linalg.norm(N, axis=1)[:, None]
-
-    @cached_property
-    def tip_span(self) -> tuple[int, int]:
-        """Point indices of the corners A (the tip land's ends) in :attr:`base`."""
-        a, b, _ = next(p for p in self.pieces if p[2] == "tip-land")
-        return a, b
-
-    @cached_property
-    def tip_circle(self) -> tuple[np.ndarray, float]:
-        """The tip land's circle in S1: centre (the undeformed gear centre) and radius."""
-        c = np.array([0.0, -self.solution.kinematics.r_m])
-        return c, float(np.linalg.norm(self.base[self.tip_span[0]] - c))
+        a, b, _ = next(p for p in pieces if p[2] == "tip-land")
+        centre = np.array([0.0, -self.solution.kinematics.r_m])
+        N[a + 1:b] = P[a + 1:b] - centre           # not used: the tip land stays on its circle
+        N = N / np.linalg.norm(N, axis=1)[:, None]
+        value = (N, (a, b), (centre, float(np.linalg.norm(P[a] - centre))))
+        self._geometry_key, self._geometry_value = key, value
+        return value
 
     def allowance(self, z: float) -> float:
         """c(z): 0 at the design section, relief_clearance at the face end farther from it."""
@@ -225,22 +258,24 @@ class Relief:
         land's points spread evenly between the two corners on the circle. The last round measures
         every point at every placement.
         """
+        return self._section(z, *self._layout)
+
+    def _section(self, z: float, P0: np.ndarray, pieces) -> RelievedSection:
         sol_z = section_solution(self.solution, self.coning, z)
         c = self.allowance(z)
         w = float(self.coning.w0_coef_at(z))
-        P0, N = self.base, self.normals
-        a, b = self.tip_span
+        N, (a, b), circle = self._geometry(P0, pieces)
         movable = np.ones(len(P0), bool)
         movable[[0, -1]] = False                   # the root corners C
         movable[a + 1:b] = False                   # the tip land's interior: placed on its circle
-        sw = _Swept(self, sol_z)
+        sw = _Swept(self, sol_z, P0, pieces)
         d0 = sw.nearest(P0)
         r = np.where(movable, np.maximum(0.0, c - d0), 0.0)
         if z == self.coning.design_z or not r.any():
             return RelievedSection(z, w, c, P0.copy(), np.zeros(len(P0)), float(d0.min()), float(d0.min()), P0)
         extra = np.zeros(2)                        # how far each new corner is moved on along the tip circle
         for _ in range(MAX_ROUNDS):
-            P = self._relieved(r, extra)
+            P = self._relieved(P0, N, (a, b), circle, r, extra)
             short = c - sw.nearest(P)
             if short.max() <= CONVERGED:
                 break
@@ -249,21 +284,25 @@ class Relief:
             for side, part in ((0, tip_short[: len(tip_short) // 2 + 1]), (1, tip_short[len(tip_short) // 2:])):
                 if part.max() > 0.0:
                     extra[side] += 2.0 * part.max()
-        P = self._relieved(r, extra)
+        P = self._relieved(P0, N, (a, b), circle, r, extra)
         final = float(sw.all(P).min())          # every placement, not only the nearest ones: the check
         return RelievedSection(z, w, c, P, r, final, float(d0.min()), P0)
 
-    def _relieved(self, r: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    def _relieved(self, P0, N, span, circle, r: np.ndarray, extra: np.ndarray) -> np.ndarray:
         """The boundary with the flank points moved by ``r`` and the tip land cut back to the relieved
         flanks (and ``extra`` further along its circle, left and right)."""
-        P = self.base - r[:, None] * self.normals
-        a, b = self.tip_span
-        centre, radius = self.tip_circle
+        P = P0 - r[:, None] * N
+        a, b = span
+        centre, radius = circle
         ang = np.arctan2(P[a:b + 1, 1] - centre[1], P[a:b + 1, 0] - centre[0])   # left corner's is larger
         lo, hi = ang[-1], ang[0]
-        for side, k, inward in ((0, a, a - 1), (1, b, b + 1)):
+        for side, k, step in ((0, a, -1), (1, b, 1)):
             if r[k] <= 0.0 and extra[side] <= 0.0:
                 continue
+            # the relieved flank's direction at the corner, from a point TANGENT_BASE back along it
+            # (nearer points differ by their reliefs' round-off more than by the flank's direction)
+            back = np.linalg.norm(P[k + step * np.arange(1, len(P) // 3)] - P[k], axis=1)
+            inward = k + step * (1 + int(np.argmax(back >= TANGENT_BASE)))
             u = P[k] - P[inward]
             u /= np.linalg.norm(u)
             q = P[k] - centre
@@ -279,9 +318,9 @@ class Relief:
                 lo = max(lo, t_ang)
         if lo >= hi:
             raise DesignError("flexspline.relief_clearance", self.clearance,
-                              "the coning relief cuts the flexspline tooth's whole tip land away: the design "
-                              "section is too far from a face end for this tooth (set flexspline.design_section "
-                              "nearer the middle, or coning = \"none\")")
+                              "the coning relief cuts the flexspline tooth's whole tip land away: a face end runs too far "
+                              "from the design section's deformation for this tooth (set flexspline.design_section "
+                              "= \"middle\", a longer cup_length, or coning = \"none\")")
         t = np.linspace(hi, lo, b - a + 1)
         P[a:b + 1] = centre + radius * np.stack([np.cos(t), np.sin(t)], -1)
         return P
@@ -296,13 +335,13 @@ class _Swept:
     relative path; they are kept in order of φ.
     """
 
-    def __init__(self, relief: Relief, sol_z: Solution):
+    def __init__(self, relief: Relief, sol_z: Solution, base: np.ndarray, pieces):
         from .clearance import ClearanceEngine
         asm = Assembly(sol_z, relief.solution, sag=relief.sag)
         self.engine = ClearanceEngine(asm, relief.mesh_gap)
         Os, ns, phis = [], [], []
         r_reach = asm.r_add - REACH_MARGIN
-        h_tip = float(relief.base[:, 1].max())
+        h_tip = float(base[:, 1].max())
         for theta in np.arange(relief.angles) * mesh_period(asm.z_circ) / relief.angles:
             O, n, phi = sol_z.tooth_frames(float(theta))
             space = np.rint((theta + phi) / asm.pitch_circ).astype(int) % asm.z_circ
@@ -347,11 +386,22 @@ class _Swept:
 
 
 def section_solution(solution: Solution, coning: Coning, z: float) -> Solution:
-    """The design solved at the section ``z`` (its own w0; the design itself at the design section)."""
+    """The drive as the section at ``z`` sees it: the flexspline's tooth and kinematics at the section's
+    w0, the design's circular spline (it is straight along the axis: the same in every section).
+
+    The design section (and every section of a ring) is ``solution`` itself. The envelope is the
+    section's own (what a circular spline conjugate there would be made from); the conjugate domain
+    and the flank are the design's.
+    """
     dz = coning.section_design(solution.design, z)
     if dz is solution.design:
         return solution
-    return solution.shared(("section", float(dz.wave.w0_coef)), lambda: solve(dz))
+
+    def make() -> Solution:
+        tooth = tooth_form(dz)
+        kin = Kinematics(dz)
+        return Solution(dz, tooth, kin, Envelope(tooth, kin), solution.domain, solution.flank)
+    return solution.shared(("section", float(dz.wave.w0_coef)), make)
 
 
 def relief_of(solution: Solution) -> Relief | None:

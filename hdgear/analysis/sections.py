@@ -124,7 +124,7 @@ def run_sections(solution: Solution, main, n: int | None = None, angles: int | N
         else:
             r = run_check(sol_z, angles=len(main.angles) if angles is None else angles, against=against or solution,
                           with_3d=False, sag=main.sag if sag is None else sag, sections=False,
-                          tooth_polygon=tooth)
+                          tooth_polygon=tooth, tip_span=None if relief is None else relief.tip_span)
             out.append(from_check(r, z, w, z == coning.design_z, rel))
         if progress is not None:
             progress("sections", k + 1, len(zs))

@@ -139,8 +139,13 @@ class Coning:
         changes = {"w0_coef": w}
         if design.wave.shape == "cam":
             changes.update(cam_a=None, cam_b=None)
+        # the circular spline is the design's in every section: keep its tip and root circles (the
+        # section's own derived clearances would put them about the section's own major axis)
+        dv = design.derived
+        rim = dv.r_m + w * design.gear.module + design.flexspline.d / 2.0     # every shape: a = r_m + w0
+        cs = {"addendum_clearance": dv.r_add_circ - rim, "dedendum_clearance": dv.r_ded_circ - rim - dv.hf - dv.ha}
         try:
-            return design.with_changes(wave=changes)
+            return design.with_changes(wave=changes, circular_spline=cs)
         except DesignError as err:
             raise DesignError("flexspline.design_section", design.flexspline.design_section,
                               f"the section z = {z:g} mm from the open end runs at w0_coef = {w:.4f}, which the "

@@ -210,6 +210,48 @@ class ManifoldCheck:
         return _checked(self._band_section(outline, inner_wall).extrude(self.width),
                         "extruding the flexspline band")
 
+    def layered_band(self, outlines: np.ndarray, walls: np.ndarray) -> m3.Manifold:
+        """The flexspline band of a cup that cones: transverse sections (L, N, 3) of the toothed outline
+        and (L, M, 3) of the inner wall, each point with its own z (the teeth lean with the wall), joined
+        section to section by ruled quads, the first and last sections capped.
+
+        Every section has the same points in the same order (the same material points at other z);
+        each is checked as a contour (:func:`clean_contour`, without dropping points)."""
+        outlines = np.asarray(outlines, float)
+        walls = np.asarray(walls, float)
+        L, N, _ = outlines.shape
+        M = walls.shape[1]
+        for k in range(L):
+            for P, what in ((outlines[k], "outline"), (walls[k], "inner wall")):
+                clean = clean_contour(P[:, :2], f"the flexspline's deformed {what} at z = {P[0, 2]:.4g} mm")
+                if len(clean) != len(P):
+                    raise KernelError(f"manifold3d: the flexspline's {what} at z = {P[0, 2]:.4g} mm repeats a "
+                                      "point; report the design")
+        verts = np.concatenate([np.concatenate([outlines[k], walls[k]]) for k in range(L)])
+        S = N + M                                              # vertices per section
+        tris = []
+        i = np.arange(N)
+        j = (i + 1) % N
+        w = np.arange(M)
+        v = (w + 1) % M
+        for k in range(L - 1):
+            a, b = k * S, (k + 1) * S
+            # outline (ccw seen from +z): outward is right of travel
+            tris.append(np.stack([a + i, a + j, b + j], -1))
+            tris.append(np.stack([a + i, b + j, b + i], -1))
+            # inner wall (ccw too): the material is outside it, the normal points to the axis
+            tris.append(np.stack([a + N + w, b + N + v, a + N + v], -1))
+            tris.append(np.stack([a + N + w, b + N + w, b + N + v], -1))
+        cap = np.asarray(m3.triangulate([np.ascontiguousarray(outlines[0, :, :2]),
+                                         np.ascontiguousarray(walls[0, ::-1, :2])]), dtype=np.int64)
+        # triangulate indexes the outline, then the reversed wall
+        ids = np.concatenate([np.arange(N), N + np.arange(M)[::-1]])
+        cap = ids[cap]
+        tris.append(cap[:, ::-1])                             # bottom: facing −z
+        tris.append(cap + (L - 1) * S)                        # top: facing +z
+        mesh = m3.Mesh64(np.ascontiguousarray(verts), np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
+        return _checked(m3.Manifold(mesh), "building the coned flexspline band")
+
     def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray,
                   symmetric: bool = False) -> Intersection3D:
         """Intersect the band of this state with the ring.
@@ -219,6 +261,10 @@ class ManifoldCheck:
         runs within a mesh period of the minor axis, where teeth are out of mesh; if a piece of the
         intersection reaches the cut anyway, the whole ring is intersected instead.
         """
+        if np.ndim(outline) == 3:                  # sections of a coned cup (layered_band)
+            band = self.layered_band(outline, inner_wall)
+            inter = _checked(self.ring ^ band, "intersecting the coned band with the ring")
+            return self._measure(theta, inter, 1.0, levels=_levels(np.asarray(outline)[..., 2]))
         if symmetric:
             half = self._intersect_half(theta, outline, inner_wall)
             if half is not None:
@@ -239,23 +285,47 @@ class ManifoldCheck:
                 return None
         return self._measure(theta, inter, 2.0)
 
-    def _measure(self, theta, inter, copies: float) -> Intersection3D:
+    def _measure(self, theta, inter, copies: float, levels=None) -> Intersection3D:
+        """Volume, depth and pieces of an intersection. A prism's is the same at every z: its mid-height
+        slice tells. A coned band's is sliced at ``levels`` (its sections and the heights between them)
+        and the deepest slice counts; each piece reports (volume, x, y, z_low, z_high, depth, z of its
+        deepest slice)."""
         volume = float(inter.volume()) * copies
         if inter.is_empty() or volume <= 0.0:
             return Intersection3D(theta, 0.0, 0.0, [], 0)
-        mid = inter.slice(self.width / 2.0)
-        depth = 2.0 * _inradius(mid, self.tolerance)
+        zs = [self.width / 2.0] if levels is None else list(levels)
+
+        def deepest(solid):
+            best = (0.0, zs[0])
+            for z in zs:
+                d = 2.0 * _inradius(solid.slice(z), self.tolerance)
+                if d > best[0]:
+                    best = (d, z)
+            return best
+        depth, _ = deepest(inter)
         pieces = []
         if depth > self.tolerance:
             for piece in inter.decompose():
                 _checked(piece, "splitting the intersection into pieces")
-                if 2.0 * _inradius(piece.slice(self.width / 2.0), self.tolerance) > self.tolerance:
+                d, zd = deepest(piece)
+                if d > self.tolerance:
                     lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
                     c = (lo + hi) / 2.0
-                    pieces.append((float(piece.volume()), float(c[0]), float(c[1])))
+                    extra = (float(lo[2]), float(hi[2]), float(d), float(zd))
+                    pieces.append((float(piece.volume()), float(c[0]), float(c[1])) + extra)
                     if copies == 2.0:              # its twin a half turn away
-                        pieces.append((float(piece.volume()), float(-c[0]), float(-c[1])))
+                        pieces.append((float(piece.volume()), float(-c[0]), float(-c[1])) + extra)
         return Intersection3D(theta, volume, depth, pieces, inter.num_tri() * int(copies))
+
+
+def _levels(z: np.ndarray) -> list[float]:
+    """Slice heights of a coned band whose sections' points have heights ``z`` (L, N): each section at
+    its mean height, the end ones just inside the band (past the highest point of the first section's
+    leaning end face, below the lowest of the last's), and the middle between neighbours."""
+    mid = z.mean(axis=1)
+    lo, hi = float(z[0].max()) + 1e-6, float(z[-1].min()) - 1e-6
+    inner = np.clip(mid, lo, hi)
+    return sorted(set(inner.tolist()) | set(((mid[1:] + mid[:-1]) / 2.0).tolist()))
 
 
 def _inradius(section: m3.CrossSection, tolerance: float) -> float:
@@ -380,7 +450,8 @@ class IntersectionPool:
         return self.time_scale * time_bound(v)
 
     def _job_vertices(self, job: int) -> int:
-        return len(self._jobs[job][1]) + len(self._jobs[job][2])
+        outline, wall = self._jobs[job][1], self._jobs[job][2]
+        return int(np.prod(outline.shape[:-1]) + np.prod(wall.shape[:-1]))
 
     def results(self, progress=None) -> list[Intersection3D]:
         """Every job's :class:`Intersection3D`, in submission order (raises the first failure)."""
