@@ -16,7 +16,7 @@ from hdgear.solution import solve
 
 @pytest.fixture(scope="session")
 def default_check(solution):
-    return run_check(solution)          # the design's 32 angles, 2D and 3D
+    return run_check(solution, sections=False)     # the design's 32 angles, 2D and 3D, one section
 
 
 def test_default_design_has_no_interference_in_2d_or_3d(default_check):

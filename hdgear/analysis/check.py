@@ -126,7 +126,9 @@ class CheckResult:
 
     @property
     def max_penetration(self) -> float:
-        return float(max(max(a.depth_2d, a.depth_3d or 0.0) for a in self.angles))
+        """The deepest overlap anywhere: the design section in 2D and 3D, and every other section."""
+        return float(max([max(a.depth_2d, a.depth_3d or 0.0) for a in self.angles]
+                         + [s.max_penetration for s in self.sections]))
 
     @property
     def interferences(self) -> list[Overlap]:

@@ -61,6 +61,13 @@ def evaluate(check: dict, min_teeth_in_mesh: int | None = None, max_lost_motion_
     if check.get("interference_3d") is not None:
         gates.append(Gate("no interference in 3D", None, f"depth ≤ {check['tolerance_mm'] * 1e3:g} µm",
                           f"deepest {_num(check['max_penetration_3d_mm'] * 1e3)} µm", not check["interference_3d"]))
+    secs = check.get("sections") or []
+    if secs:
+        worst = max(secs, key=lambda s: s["max_penetration_mm"])
+        gates.append(Gate("no interference across the face (2D, every section)", None,
+                          f"depth ≤ {check['tolerance_mm'] * 1e3:g} µm",
+                          f"deepest {_num(worst['max_penetration_mm'] * 1e3)} µm at z = {worst['z_mm']:g} mm",
+                          not check["interference_sections"]))
     if min_teeth_in_mesh is not None:
         fewest = int(check["engaged_over_period"]["min"])
         gates.append(Gate("teeth in mesh", "--min-teeth-in-mesh", f"at least {min_teeth_in_mesh}",
@@ -72,7 +79,7 @@ def evaluate(check: dict, min_teeth_in_mesh: int | None = None, max_lost_motion_
         gates.append(Gate("lost motion at the output", "--max-backlash-arcmin",
                           f"at most {max_lost_motion_arcmin:g} arcmin", shown, ok))
     if min_clearance_um is not None:
-        least = check["min_clearance_mm"] * 1e3
+        least = min([check["min_clearance_mm"]] + [s["min_clearance_mm"] for s in secs]) * 1e3
         gates.append(Gate("least clearance", "--min-clearance-um", f"at least {min_clearance_um:g} µm",
                           f"{_num(least)} µm", math.isfinite(least) and least >= min_clearance_um))
     return gates

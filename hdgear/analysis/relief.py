@@ -52,8 +52,8 @@ MAX_ROUNDS = 8
 CONVERGED = 1e-6
 #: Placements per mesh period (wave-generator angles) of the relief's swept region.
 RELIEF_ANGLES = 32
-#: mm: the relieved flank's direction at a tip corner is taken over this length
-TANGENT_BASE = 0.01
+#: Points on each half of the tip land where the relief's new tip corner is first looked for.
+TIP_GRID = 200
 #: Chords of the arcs the relief reaches are this many times shorter than the check's (their sag a
 #: REFINE² part of it).
 REFINE = 3
@@ -273,57 +273,64 @@ class Relief:
         r = np.where(movable, np.maximum(0.0, c - d0), 0.0)
         if z == self.coning.design_z or not r.any():
             return RelievedSection(z, w, c, P0.copy(), np.zeros(len(P0)), float(d0.min()), float(d0.min()), P0)
-        extra = np.zeros(2)                        # how far each new corner is moved on along the tip circle
+        ends = self._tip_ends(sw, circle, P0[a], P0[b], c)
         for _ in range(MAX_ROUNDS):
-            P = self._relieved(P0, N, (a, b), circle, r, extra)
+            P = self._relieved(P0, N, (a, b), circle, r, ends)
             short = c - sw.nearest(P)
             if short.max() <= CONVERGED:
                 break
             r = np.where(movable & (short > 0.0), r + short, r)
-            tip_short = short[a:b + 1]
-            for side, part in ((0, tip_short[: len(tip_short) // 2 + 1]), (1, tip_short[len(tip_short) // 2:])):
-                if part.max() > 0.0:
-                    extra[side] += 2.0 * part.max()
-        P = self._relieved(P0, N, (a, b), circle, r, extra)
+        P = self._relieved(P0, N, (a, b), circle, r, ends)
         final = float(sw.all(P).min())          # every placement, not only the nearest ones: the check
         return RelievedSection(z, w, c, P, r, final, float(d0.min()), P0)
 
-    def _relieved(self, P0, N, span, circle, r: np.ndarray, extra: np.ndarray) -> np.ndarray:
-        """The boundary with the flank points moved by ``r`` and the tip land cut back to the relieved
-        flanks (and ``extra`` further along its circle, left and right)."""
+    def _tip_ends(self, sw, circle, A_left, A_right, c: float) -> tuple[float | None, float | None]:
+        """Angles on the tip circle where the tip land, followed from the tooth's axis out to each corner
+        A, first comes nearer the swept circular spline than ``c`` (None: it never does, the corner
+        stays). Found on a grid, then by bisection to 1 nm."""
+        centre, radius = circle
+        axis = np.pi / 2.0
+        out = []
+        for A in (A_left, A_right):
+            corner = float(np.arctan2(A[1] - centre[1], A[0] - centre[0]))
+            t = np.linspace(axis, corner, TIP_GRID)
+            on = lambda tt: centre + radius * np.stack([np.cos(tt), np.sin(tt)], -1)   # noqa: E731
+            d = sw.nearest(on(t))
+            bad = np.nonzero(d < c)[0]
+            if bad.size == 0:
+                out.append(None)
+                continue
+            if bad[0] == 0:
+                raise DesignError("flexspline.relief_clearance", self.clearance,
+                                  "the coning relief cuts the flexspline tooth's whole tip land away: a face end "
+                                  "runs too far from the design section's deformation for this tooth (set "
+                                  "flexspline.design_section = \"middle\", a longer cup_length, or coning = \"none\")")
+            lo, hi = t[bad[0] - 1], t[bad[0]]                    # clear, short
+            while abs(hi - lo) * radius > 1e-6:
+                mid = 0.5 * (lo + hi)
+                if sw.nearest(on(np.array([mid])))[0] < c:
+                    hi = mid
+                else:
+                    lo = mid
+            out.append(float(lo))
+        return out[0], out[1]
+
+    def _relieved(self, P0, N, span, circle, r: np.ndarray, ends) -> np.ndarray:
+        """The boundary with the flank points moved by ``r``; the tip land's interior points spread
+        evenly on its circle between its new ends ``ends`` (angles; None keeps a corner A), which become
+        vertices of their own next to the moved corners."""
         P = P0 - r[:, None] * N
         a, b = span
         centre, radius = circle
-        ang = np.arctan2(P[a:b + 1, 1] - centre[1], P[a:b + 1, 0] - centre[0])   # left corner's is larger
-        lo, hi = ang[-1], ang[0]
-        for side, k, step in ((0, a, -1), (1, b, 1)):
-            if r[k] <= 0.0 and extra[side] <= 0.0:
-                continue
-            # the relieved flank's direction at the corner, from a point TANGENT_BASE back along it
-            # (nearer points differ by their reliefs' round-off more than by the flank's direction)
-            back = np.linalg.norm(P[k + step * np.arange(1, len(P) // 3)] - P[k], axis=1)
-            inward = k + step * (1 + int(np.argmax(back >= TANGENT_BASE)))
-            u = P[k] - P[inward]
-            u /= np.linalg.norm(u)
-            q = P[k] - centre
-            # |q + s·u| = radius, s ≥ 0: the relieved flank carried on to the tip circle
-            bq = float(q @ u)
-            s = -bq + np.sqrt(max(bq * bq - (q @ q - radius * radius), 0.0))
-            T = P[k] + s * u
-            t_ang = float(np.arctan2(T[1] - centre[1], T[0] - centre[0])) + (-1.0 if side == 0 else 1.0) * \
-                extra[side] / radius
-            if side == 0:
-                hi = min(hi, t_ang)
-            else:
-                lo = max(lo, t_ang)
-        if lo >= hi:
-            raise DesignError("flexspline.relief_clearance", self.clearance,
-                              "the coning relief cuts the flexspline tooth's whole tip land away: a face end runs too far "
-                              "from the design section's deformation for this tooth (set flexspline.design_section "
-                              "= \"middle\", a longer cup_length, or coning = \"none\")")
-        t = np.linspace(hi, lo, b - a + 1)
-        P[a:b + 1] = centre + radius * np.stack([np.cos(t), np.sin(t)], -1)
+        n = b - a - 1                                   # interior points of the tip land
+        left = ends[0] if ends[0] is not None else float(np.arctan2(P0[a, 1] - centre[1], P0[a, 0] - centre[0]))
+        right = ends[1] if ends[1] is not None else float(np.arctan2(P0[b, 1] - centre[1], P0[b, 0] - centre[0]))
+        keep_l, keep_r = ends[0] is not None, ends[1] is not None
+        t = np.linspace(left, right, n + (not keep_l) + (not keep_r))
+        t = t[(0 if keep_l else 1): len(t) - (0 if keep_r else 1)]
+        P[a + 1:b] = centre + radius * np.stack([np.cos(t), np.sin(t)], -1)
         return P
+
 
 class _Swept:
     """The placements of one section and the signed distance of tooth points (S1) to the circular spline

@@ -43,6 +43,7 @@ FIGURES = {
     "fig10_assembly_closeups": "close-ups at positions 1, 2, 3 (paper Fig. 10)",
     "backlash_per_tooth": "flank clearances and circumferential backlash of every tooth at θ = 0",
     "min_clearance_vs_theta": "smallest clearance of each part against θ over one mesh period",
+    "coning_sections": "across the face: clearance map (z against θ), relief and penetration, teeth in mesh",
 }
 
 _CURVE_COLORS = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:red"}
@@ -85,6 +86,7 @@ def write_figures(solution: Solution, result: CheckResult, out_dir: Path,
         "fig10_assembly_closeups": lambda: _assembly_closeups(asm, state, clearance),
         "backlash_per_tooth": lambda: _backlash(state, clearance),
         "min_clearance_vs_theta": lambda: _clearance_vs_theta(result),
+        "coning_sections": lambda: _coning_sections(result),
     }
     written = []
     for stem in stems:
@@ -465,6 +467,54 @@ def _clearance_vs_theta(result: CheckResult) -> Figure:
     ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax2.margins(x=0.03, y=0.1)
     ax2.grid(alpha=0.3)
+    return fig
+
+
+def _coning_sections(result: CheckResult) -> Figure:
+    """The check across the face: a map of the smallest clearance over z and θ, the relief and the
+    deepest penetration per section, and the teeth in mesh per section."""
+    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[3, 2])
+    ax = top.subplots()
+    secs = result.sections
+    if not secs:
+        ax.text(0.5, 0.5, "no sections were checked", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        bottom.subplots().set_axis_off()
+        return fig
+    z = np.array([s.z for s in secs])
+    th = np.degrees(result.thetas)
+    C = np.array([s.clearance_by_angle for s in secs]) * 1e3                 # (sections, angles), µm
+    lim = max(1.0, float(np.nanmax(np.abs(C[np.isfinite(C)]), initial=1.0)))
+    from matplotlib.colors import SymLogNorm
+    mesh = ax.pcolormesh(th, z, C, shading="nearest", cmap="RdBu", norm=SymLogNorm(0.1, vmin=-lim, vmax=lim))
+    top.colorbar(mesh, ax=ax, label="smallest clearance over all teeth, µm (negative: penetration)")
+    for s in secs:
+        if s.design_section:
+            ax.axhline(s.z, color="k", ls="--", lw=0.8)
+            ax.text(th[0], s.z, " design section", va="bottom", fontsize=8)
+    ax.set_xlabel("wave-generator angle θ over one mesh period, deg")
+    ax.set_ylabel("z from the open end, mm")
+    ax.set_title(f"Clearance across the face (coning {result.coning}; {len(secs)} sections, each at its own "
+                 "deformation)", fontsize=10)
+    ax.invert_yaxis()                     # the open end on top, as the cup is usually drawn
+    a1, a2 = bottom.subplots(1, 2)
+    a1.plot(z, [s.max_penetration * 1e3 for s in secs], "o-", color="tab:red", label="deepest penetration")
+    relief = [np.nan if s.relief_depth is None else s.relief_depth * 1e3 for s in secs]
+    if np.isfinite(relief).any():
+        a1.plot(z, relief, "s-", color="tab:blue", label="relief depth of the flexspline tooth")
+    a1.axhline(result.tolerance * 1e3, color="tab:red", ls=":", lw=0.8, label="interference tolerance")
+    a1.set_xlabel("z from the open end, mm")
+    a1.set_ylabel("µm")
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    e = np.array([s.engaged_by_angle for s in secs])
+    a2.plot(z, e[:, 0], "o-", label="at θ = 0")
+    a2.fill_between(z, e.min(axis=1), e.max(axis=1), alpha=0.25, label="over the period")
+    a2.set_xlabel("z from the open end, mm")
+    a2.set_ylabel("teeth in mesh")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3)
     return fig
 
 

@@ -1,0 +1,215 @@
+"""A cup flexspline's coning: the deformation along the axis, the design section, the relieved tooth,
+the 2D check at every section and the 3D check on the coned rim (docs/method.md §12)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import shapely
+from conftest import COARSE
+
+from hdgear.analysis.check import run_check
+from hdgear.analysis.relief import Relief, relief_of, section_solution
+from hdgear.design import default_design, load_design
+from hdgear.errors import DesignError
+from hdgear.geometry.coning import Coning
+from hdgear.solution import solve
+
+
+# ------------------------------------------------------------------ the model
+def test_the_deformation_falls_linearly_to_the_diaphragm():
+    d = default_design()
+    c = Coning.of(d)
+    v = d.resolved_values()["flexspline"]
+    assert c.pivot == v["cup_length"] - v["diaphragm_thickness"] == 37.0
+    assert c.design_z == 0.0                                   # default: the open end
+    assert c.w0_coef_at(0.0) == d.wave.w0_coef
+    z = np.array([1.0, 3.0, 7.5, 20.0])
+    assert c.w0_coef_at(z) == pytest.approx(1.03 * (37.0 - z) / 37.0, rel=1e-15)
+    assert c.w0_coef_at(37.0) == 0.0 and c.w0_coef_at(40.0) == 0.0     # the closed end is round
+    assert c.slope == pytest.approx(-1.03 * 0.3958 / 37.0)
+    # the lean's effect on a transverse section: a fifth of a µm at the tooth tip
+    h = d.flexspline.d / 2 + (d.tooth.ha_coef + d.tooth.hf_coef) * d.gear.module
+    assert 0.1e-3 < c.tilt_bound(h) < 0.3e-3
+
+
+def test_the_design_section_takes_millimetres_or_words():
+    d = default_design()
+    for word, z in (("open_end", 0.0), ("middle", 3.75), ("inner_end", 7.5)):
+        c = Coning.of(d.with_changes(flexspline={"design_section": word}))
+        assert c.design_z == z and c.w0_coef_at(z) == 1.03
+    c = Coning.of(d.with_changes(flexspline={"design_section": 2.5}))
+    assert c.design_z == 2.5
+    assert list(c.sections(5)) == [0.0, 1.875, 2.5, 3.75, 5.625, 7.5]     # the design section added
+    with pytest.raises(DesignError, match=r"flexspline.design_section.*\[0, 7.5\] mm"):
+        d.with_changes(flexspline={"design_section": 8.0})
+    with pytest.raises(DesignError, match="did you mean 'middle'"):
+        d.with_changes(flexspline={"design_section": "midle"})
+    with pytest.raises(DesignError, match="flexspline.coning"):
+        d.with_changes(flexspline={"coning": "yes"})
+    with pytest.raises(DesignError, match=r"check.sections.*\[2, 41\]"):
+        d.with_changes(check={"sections": 1})
+
+
+def test_a_ring_is_deformed_alike_in_every_section():
+    d = default_design().with_changes(flexspline={"type": "ring"})
+    c = Coning.of(d)
+    assert not c.cup and c.slope == 0.0
+    assert np.all(c.w0_coef_at(np.linspace(0, 7.5, 9)) == d.wave.w0_coef)
+    assert c.section_design(d, 7.5) is d
+    assert d.coning == "none" and relief_of(solve(d)) is None
+
+
+def test_a_sections_circular_spline_is_the_designs():
+    d = default_design()
+    c = Coning.of(d)
+    dz = c.section_design(d, 7.5)
+    assert dz.wave.w0_coef == pytest.approx(1.03 * 29.5 / 37.0)
+    assert dz.derived.r_add_circ == pytest.approx(d.derived.r_add_circ, abs=1e-12)
+    assert dz.derived.r_ded_circ == pytest.approx(d.derived.r_ded_circ, abs=1e-12)
+
+
+# ------------------------------------------------------------------ the check across the face
+@pytest.fixture(scope="module")
+def ring_check():
+    sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"type": "ring"}))
+    return sol, run_check(sol, angles=4, with_3d=False)
+
+
+def test_a_rings_sections_are_todays_result(ring_check):
+    sol, r = ring_check
+    assert [s.z for s in r.sections] == list(np.linspace(0.0, r.width, 5))
+    plain = run_check(sol, angles=4, with_3d=False, sections=False)
+    for s in r.sections:
+        assert s.w0_coef == sol.design.wave.w0_coef
+        assert s.min_clearance == plain.min_clearance and s.max_penetration == max(a.depth_2d for a in plain.angles)
+        assert s.engaged_teeth == plain.angles[0].engaged and s.relief_depth is None
+    assert r.interference == plain.interference is False
+    assert r.to_json()["coning"] == "none"
+
+
+@pytest.fixture(scope="module")
+def straight_cup():
+    """The default cup with straight teeth (coning none): the design section is the open end."""
+    d = default_design().with_changes(flexspline={"coning": "none"})
+    sol = solve(d)
+    return sol, run_check(sol, angles=4, with_3d=False)
+
+
+def test_a_straight_cup_interferes_away_from_the_design_section(straight_cup):
+    sol, r = straight_cup
+    secs = r.sections
+    assert [s.z for s in secs] == [0.0, 1.875, 3.75, 5.625, 7.5]
+    assert secs[0].design_section and secs[0].max_penetration < 2 * r.sag
+    depth = [s.max_penetration for s in secs]
+    assert all(b > a for a, b in zip(depth[1:], depth[2:]))            # deeper towards the diaphragm
+    assert depth[-1] == pytest.approx(0.0488, abs=0.001)              # 48.8 µm at the inner end
+    assert r.interference and not r.interference_2d and r.interference_sections
+    assert secs[-1].interfering_teeth and set(secs[-1].interfering_teeth) <= set(r.interfering_teeth)
+    j = r.to_json()
+    assert j["design_section_mm"] == 0.0 and j["coning"] == "none"
+    last = j["sections"][-1]
+    assert last["z_mm"] == 7.5 and last["w0_coef"] == pytest.approx(1.03 * 29.5 / 37)
+    assert last["max_penetration_mm"] == depth[-1] and last["interfering_teeth"]
+    assert "z =   7.500 mm" in r.summary() and "INTERFERENCE" in r.summary()
+
+
+def test_the_inner_ends_depth_matches_an_independent_polygon_check(straight_cup):
+    """At z = width: the flexspline outline built by hdgear.geometry.gears (not the check's Assembly) at
+    that section's w0, intersected with the circular spline's ring by shapely, depth by the largest
+    inscribed circle: equal to the section's penetration to 1 µm."""
+    sol, r = straight_cup
+    c = Coning.of(sol.design)
+    sec = section_solution(sol, c, 7.5)
+    bore = sol.circular_spline_outline(400.0).polygon(0.005)
+    ring = shapely.Polygon(sol.design.derived.r_ded_circ * 1.1 * np.c_[np.cos(np.linspace(0, 2 * np.pi, 720)),
+                                                                      np.sin(np.linspace(0, 2 * np.pi, 720))],
+                           [bore[::-1]])
+    deepest = 0.0
+    for theta in r.thetas:
+        fs = sec.flexspline_outline(float(theta)).polygon(0.005)
+        band = shapely.Polygon(fs, [sec.neutral_offset(float(theta), -sol.tooth.y_root, 4096)[::-1]])
+        inter = shapely.intersection(band, ring)
+        for g in shapely.get_parts(inter):
+            if g.area > 1e-9:
+                deepest = max(deepest, 2 * shapely.length(shapely.maximum_inscribed_circle(g, 1e-5)))
+    assert deepest == pytest.approx(r.sections[-1].max_penetration, abs=1e-3)
+
+
+def test_check_cli_exits_1_for_a_straight_cup_and_names_z(tmp_path):
+    d = default_design().with_changes(name="straight", flexspline={"coning": "none"})
+    path = d.save(tmp_path / "straight.toml")
+    out = subprocess.run([sys.executable, "-m", "hdgear", "check", str(path), "--json", "--angles", "2", "--no-3d"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 1, out.stderr
+    j = json.loads(out.stdout)
+    assert j["interference"] and j["interference_sections"] and not j["interference_2d"]
+    bad = [s for s in j["sections"] if s["interfering_teeth"]]
+    assert bad and bad[-1]["z_mm"] == 7.5 and bad[-1]["max_penetration_mm"] > 0.04
+    assert {"z_mm", "w0_coef", "max_penetration_mm", "min_clearance_mm", "engaged_teeth"} <= set(j["sections"][0])
+
+
+# ------------------------------------------------------------------ the relief
+@pytest.fixture(scope="module")
+def coarse_relief():
+    sol = solve(default_design().with_changes(**COARSE))
+    return sol, relief_of(sol)
+
+
+def test_the_relief_clears_every_section_by_its_allowance(coarse_relief):
+    sol, R = coarse_relief
+    assert isinstance(R, Relief) and list(R.zs) == list(np.linspace(0.0, 7.0, 5))
+    design = R.sections[0]
+    assert design.z == 0.0 and design.depth == 0.0 and np.array_equal(design.points, R.base)
+    c_far = sol.design.relief_clearance
+    for s in R.sections[1:]:
+        assert s.unrelieved_clearance < -0.01                    # without relief: tens of µm in
+        assert s.allowance == pytest.approx(c_far * s.z / 7.0)
+        assert s.clearance == pytest.approx(s.allowance, abs=2e-6)   # every placement, not only the nearest
+        assert s.depth > -s.unrelieved_clearance                # the swept region is thicker than one angle's
+        a, b = s.relieved_span
+        assert 0 < a and b < len(R.base) - 1                     # the root corners C do not move
+        assert shapely.LineString(s.points).is_simple
+    depths = [s.depth for s in R.sections]
+    assert all(b > a for a, b in zip(depths, depths[1:]))
+
+
+def test_between_sections_the_relief_follows_its_neighbours(coarse_relief):
+    sol, R = coarse_relief
+    P, (depth, allowance) = R.tooth_at(2.625)
+    lo, hi = R.sections[1], R.sections[2]
+    assert lo.depth <= depth <= hi.depth
+    box_lo, box_hi = np.minimum(lo.points, hi.points), np.maximum(lo.points, hi.points)
+    assert np.all(P >= box_lo - 1e-12) and np.all(P <= box_hi + 1e-12)   # PCHIP: no overshoot
+    with pytest.raises(ValueError):
+        R.tooth_at(7.5)
+
+
+def test_the_relieved_cup_passes_in_every_section_and_in_3d(coarse_relief):
+    sol, R = coarse_relief
+    r = run_check(sol, angles=3)
+    assert not r.interference, r.summary()
+    assert [s.relief_depth for s in r.sections][0] is None or r.sections[0].relief_depth == 0.0
+    for s in r.sections[1:]:
+        assert s.max_penetration < r.tolerance and s.relief_depth > 0
+    assert r.interference_3d is False and r.to_json()["teeth_only_3d"] == []
+
+
+def test_the_3d_check_finds_a_straight_cups_interference_with_its_axial_extent():
+    d = default_design().with_changes(**COARSE).with_changes(flexspline={"coning": "none"})
+    sol = solve(d)
+    r = run_check(sol, angles=2)
+    assert r.interference_3d and r.interference_sections
+    pieces = r.interferences_3d
+    assert pieces and all(p["flank"] in ("left", "right") for p in pieces)
+    width = r.width
+    deepest = max(pieces, key=lambda p: p["depth_mm"])
+    # deepest at the inner end, where the section runs at the smallest w0
+    assert deepest["deepest_at_z_mm"] > 0.9 * width and deepest["z_mm"][1] > 0.95 * width
+    inner = r.sections[-1]
+    assert deepest["depth_mm"] == pytest.approx(inner.max_penetration, abs=max(4 * r.sag, 0.02 * inner.max_penetration))
+    assert set(p["tooth"] for p in pieces) <= set(r.interfering_teeth)
