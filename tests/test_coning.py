@@ -184,7 +184,9 @@ def test_between_sections_the_relief_follows_its_neighbours(coarse_relief):
     lo, hi = R.sections[1], R.sections[2]
     assert lo.depth <= depth <= hi.depth
     box_lo, box_hi = np.minimum(lo.points, hi.points), np.maximum(lo.points, hi.points)
-    assert np.all(P >= box_lo - 1e-12) and np.all(P <= box_hi + 1e-12)   # PCHIP: no overshoot
+    assert np.all(P >= box_lo - 1e-12) and np.all(P <= box_hi + 1e-12)   # on the chord: no overshoot
+    u = (2.625 - lo.z) / (hi.z - lo.z)
+    assert np.abs(P - ((1 - u) * lo.points + u * hi.points)).max() < 1e-12
     with pytest.raises(ValueError):
         R.tooth_at(7.5)
 

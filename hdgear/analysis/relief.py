@@ -58,7 +58,7 @@ TIP_GRID = 200
 #: REFINE² part of it).
 REFINE = 3
 #: The coarse pass of :meth:`_Swept.nearest` takes every STRIDE-th placement (in order of φ).
-STRIDE = 4
+STRIDE = 8
 #: Teeth whose outermost point is this far below the circular spline's tip circle (mm) are out of reach.
 REACH_MARGIN = 0.05
 
@@ -224,28 +224,24 @@ class Relief:
     def sections(self) -> list[RelievedSection]:
         return [self.section(float(z)) for z in self.zs]
 
-    @cached_property
-    def _interpolant(self):
-        from scipy.interpolate import PchipInterpolator
-        if len(self.zs) < 2:
-            return None
-        return PchipInterpolator(self.zs, np.stack([s.points for s in self.sections]), axis=0, extrapolate=False)
-
     def tooth_at(self, z: float) -> tuple[np.ndarray, tuple[float, float]]:
         """The relieved tooth at any ``z`` on the face (K, 2) in S1, and (its relief thickness, the
         allowance c(z)), mm.
 
-        Between the relief's sections each point's coordinates follow the shape-preserving cubic
-        (PCHIP: C1, and between its two neighbouring sections' values, so never a relief shallower than
-        both) through its positions in the sections; the part's flank surfaces follow the same law.
+        Between the relief's sections each point moves on the straight line between its positions in
+        the two neighbouring sections (the flank surfaces are ruled between sections). The relief a
+        point needs grows like max(0, f(z)) with f nearly linear in z: a convex function, which the
+        chord between two sections never undercuts, whereas a smooth cubic through the sections
+        (tried: PCHIP) fell 0.8 µm short of it where the relieved zone's edge moves along the flank.
         """
         for sec in self.sections:
             if sec.z == z:
                 return sec.points, (sec.depth, sec.allowance)
-        f = self._interpolant
-        if f is None or not self.zs[0] <= z <= self.zs[-1]:
+        if len(self.zs) < 2 or not self.zs[0] <= z <= self.zs[-1]:
             raise ValueError(f"z = {z} mm lies off the relieved face [{self.zs[0]}, {self.zs[-1]}]")
-        P = f(z)
+        k = int(np.searchsorted(self.zs, z)) - 1
+        u = (z - self.zs[k]) / (self.zs[k + 1] - self.zs[k])
+        P = (1.0 - u) * self.sections[k].points + u * self.sections[k + 1].points
         depth = float(_distance_to_polyline(self.base, P).max())
         return P, (depth if depth > 1e-9 else 0.0, self.allowance(z))
 
