@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..geometry.wave import EllipseWave, wave_generator
 
 __all__ = ["circular_spline_volume", "flexspline_volume", "wave_generator_volume", "ellipse_offset_area",
-           "revolved_volume", "flexspline_body_profile"]
+           "revolved_volume", "flexspline_body_profile", "relief_volume"]
 
 
 def circular_spline_volume(solution) -> float:
@@ -59,7 +61,35 @@ def flexspline_volume(solution) -> float:
     # the rim continues under the wall? no: the body starts at z = width
     body = revolved_volume(flexspline_body_profile(solution))
     holes = v["bolt_count"] * math.pi * (0.5 * v["bolt_diameter"]) ** 2 * (v["diaphragm_thickness"] + v["hub_length"])
-    return rim + body - holes
+    return rim - relief_volume(solution) + body - holes
+
+
+def relief_volume(solution, per_interval: int = 8) -> float:
+    """The material the coning relief takes off the rim, mm³ (0 without relief).
+
+    Zr × ∫ (area of the unrelieved tooth − area of the relieved one) dz, each closed by the chord between
+    its root corners C (which never move, so the chord cancels), the relieved tooth at each z by
+    :meth:`~hdgear.analysis.relief.Relief.tooth_at` (the law the part's flank surfaces follow),
+    composite Simpson with ``per_interval`` (even) steps between neighbouring relief sections.
+    """
+    from ..analysis.relief import relief_of
+    relief = relief_of(solution)
+    if relief is None:
+        return 0.0
+    zs = [float(z) for z in relief.zs]
+
+    def area(P) -> float:                        # signed (shoelace), the closing chord C → C included
+        x, y = P[:, 0], P[:, 1]
+        return 0.5 * float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+
+    base = area(relief.base)
+    total = 0.0
+    for z0, z1 in zip(zs[:-1], zs[1:]):
+        h = (z1 - z0) / per_interval
+        for k in range(per_interval + 1):
+            wgt = 1 if k in (0, per_interval) else (4 if k % 2 else 2)
+            total += wgt * (base - area(relief.tooth_at(z0 + k * h)[0])) * h / 3.0
+    return solution.design.gear.z_flex * abs(total)
 
 
 def ellipse_offset_area(a: float, b: float, delta: float) -> float:

@@ -194,13 +194,20 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     cup = d.flexspline.type == "cup"
     L, t = v["cup_length"], v["diaphragm_thickness"]
 
-    verts, edges = profile_edges(prof, 0.0)
     shell = ShellBuilder()
-    teeth = Prism([(e, True) for e in edges], w)
     inner = Prism(_circle_loop((0, 0), r_i, 0.0, ccw=False), (L - t) if cup else w)
-    shell.add_all(teeth.faces())
     shell.add_all(inner.faces())
-    top_verts, top_edges = _swept(teeth, verts, edges)
+    relieved = _relieved_rim(solution, prof, w)
+    if relieved is None:                       # the prism rim: every section the design section's
+        verts, edges = profile_edges(prof, 0.0)
+        teeth = Prism([(e, True) for e in edges], w)
+        shell.add_all(teeth.faces())
+        top_verts, top_edges = _swept(teeth, verts, edges)
+    else:
+        rim, rim_report = relieved
+        shell.add_all(rim.faces)
+        (verts, edges), (top_verts, top_edges) = rim.bottom, rim.top
+        per = rim.per
     bottom = _ToothedLayer(verts, edges, per, 0.0, r_o, toothed_inside=False)
     top = _ToothedLayer(top_verts, top_edges, per, w, r_o, toothed_inside=False)
     shell.add_all(bottom.sectors, reverse=True)
@@ -214,9 +221,33 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.flexspline_volume(solution)
     vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact)
-    return Part("flexspline", solid, prof, vol, v_exact,
-                {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
-                 "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build})
+    report = {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
+              "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build}
+    if relieved is not None:
+        report["relieved"] = rim_report
+    return Part("flexspline", solid, prof, vol, v_exact, report)
+
+
+def _relieved_rim(solution, prof: Profile, width: float):
+    """The relieved rim (:class:`~hdgear.cad.rim.RelievedRim`) and what was measured making it, or None
+    where the flexspline has no relief (a ring, ``coning = "none"``)."""
+    from ..analysis.relief import relief_of
+    relief = relief_of(solution)
+    if relief is None:
+        return None
+    from .relieved import relieved_surfaces
+    from .rim import RelievedRim
+    t0 = time.perf_counter()
+    surfaces = relieved_surfaces(relief, solution.design.export.spline_tol)
+    t_fit = time.perf_counter() - t0
+    root = next(p for p in prof.pieces if p.label == "root-land")
+    rim = RelievedRim(surfaces, solution.design.gear.z_flex, root.radius, width)
+    return rim, {"sections_mm": [float(z) for z in relief.zs],
+                 "depth_um": [s.depth * 1e3 for s in relief.sections],
+                 "surfaces": [{"label": s.label, "poles_u": int(s.poles.shape[0]), "poles_v": int(s.poles.shape[1]),
+                               "degree_u": s.degree_u, "deviation_um": s.deviation * 1e3} for s in surfaces],
+                 "max_deviation_um": max(s.deviation for s in surfaces) * 1e3,
+                 "fit_s": t_fit, "faces_s": time.perf_counter() - t0 - t_fit}
 
 
 def _cup_body(shell: ShellBuilder, d, v: dict, rim_top: _ToothedLayer, inner: Prism, r_o: float) -> None:
