@@ -72,6 +72,9 @@ def _bolt_loops(count_: int, circle_d: float, hole_d: float, z: float, phase: fl
     return out
 
 
+#: Relative error of the adaptive volume of a relieved flexspline (its exact volume is met to < 1e-6, measured).
+RELIEVED_VOLUME_EPS = 1e-6
+
 #: Teeth per sector of an end face (measured: see docs/cad.md); the last sector may hold fewer.
 TEETH_PER_SECTOR = 1
 
@@ -220,7 +223,8 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     solid = shell.solid()
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.flexspline_volume(solution)
-    vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact)
+    vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact,
+                      adaptive_eps=None if relieved is None else RELIEVED_VOLUME_EPS)
     report = {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
               "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build}
     if relieved is not None:

@@ -140,12 +140,15 @@ def count(shape: TopoDS_Shape, kind) -> int:
 
 
 def check_solid(shape: TopoDS_Shape, name: str, expected_volume: float | None = None,
-                rel_tol: float = 1e-4) -> float:
+                rel_tol: float = 1e-4, adaptive_eps: float | None = None) -> float:
     """OCC's validity check once, one solid, positive volume (and near ``expected_volume``); returns the volume.
 
     The volume is first taken with OCC's fixed Gauss rule; only if that misses
     ``expected_volume`` by more than ``rel_tol`` is it recomputed adaptively (docs/cad.md §7
     warns the fixed rule can be wrong on many-pole B-spline faces) before it is refused.
+    With ``adaptive_eps`` the fixed rule is skipped and the adaptive one runs to that relative
+    error: on surfaces with many knot spans both ways (the relieved flexspline's flanks) the
+    fixed rule is the slower one (13 s against 1.3 s at 1e-6 on the default cup, measured).
     """
     if shape.IsNull():
         raise KernelError(f"{name}: OCC returned an empty shape")
@@ -156,8 +159,8 @@ def check_solid(shape: TopoDS_Shape, name: str, expected_volume: float | None = 
         raise KernelError(f"{name}: OCC's validity check failed; try a coarser export.spline_tol or report "
                           "the design (hdgear init) as a bug")
     # the fast rule first; where it disagrees with the exact volume, the adaptive one decides
-    v = volume(shape, None)
-    if expected_volume is None or abs(v - expected_volume) > rel_tol * expected_volume:
+    v = volume(shape, None) if adaptive_eps is None else volume(shape, adaptive_eps)
+    if adaptive_eps is None and (expected_volume is None or abs(v - expected_volume) > rel_tol * expected_volume):
         v = volume(shape)
     if not v > 0.0:
         raise KernelError(f"{name}: volume {v:.6g} mm³ is not positive (faces oriented inside out)")
