@@ -123,12 +123,29 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
     progress.start("solve conjugate tooth")
     sol = solve(design)
     progress.done(f"{sum(b.s.size for b in sol.domain.branches)} envelope roots")
+    _relief_before_solids(sol, progress)
 
     with contextlib.ExitStack() as stack:
         if cad_process:                     # the solids are made while this process checks and draws
             from .cad.worker import CadJob
             cad = stack.enter_context(CadJob(sol, tmp))
         return _after_solve(design, sol, tmp, angles, with_3d, progress, cad if cad_process else None)
+
+
+def _relief_before_solids(sol, progress: Progress) -> None:
+    """A cup's coning relief, solved once here before the solids process starts.
+
+    The relieved flexspline's surfaces and the sections of the check both need it (about 13 s on the
+    default design): solved here it travels to the solids process in ``sol.cache`` with the pickled
+    solution, and the check finds it there too, instead of both processes solving it side by side on
+    two cores (measured: README, Solids).
+    """
+    from .analysis.relief import relief_of
+    if sol.design.flexspline.type != "cup" or sol.design.coning != "relief":
+        return
+    progress.start("coning relief")
+    relief = relief_of(sol)
+    progress.done(f"{len(relief.sections)} sections, {max(s.depth for s in relief.sections) * 1e3:.1f} µm deepest")
 
 
 def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Progress, cad) -> BuildResult:
