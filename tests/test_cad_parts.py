@@ -97,12 +97,27 @@ def exact_volumes(sol) -> dict[str, float]:
     plate = math.pi * (r_o ** 2 - fs["bore_diameter"] ** 2 / 4) * t
     hub = math.pi * (fs["hub_diameter"] ** 2 - fs["bore_diameter"] ** 2) / 4 * h
     bolts = fs["bolt_count"] * math.pi * fs["bolt_diameter"] ** 2 / 4 * (t + h)
-    v_fs = rim + wall + plate + hub - bolts
+    v_fs = rim + wall + plate + hub - bolts - _relief_removed(sol)
     wg = v["wave"]
     delta = d.flexspline.d / 2 + wg["bearing_section"]
     area = math.pi * dv.a * dv.b - 4 * dv.a * ellipe(1 - (dv.b / dv.a) ** 2) * delta + math.pi * delta ** 2
     v_wg = (area - math.pi * wg["bore_diameter"] ** 2 / 4) * wg["width"]
     return {"flexspline": v_fs, "circular_spline": v_cs, "wave_generator": v_wg}
+
+
+def _relief_removed(sol, n: int = 400) -> float:
+    """What a cup's coning relief takes off its rim: Zr × ∫ (unrelieved − relieved tooth area) dz, by the
+    trapezoid rule on the law the flank surfaces follow (:meth:`Relief.tooth_at`); 0 without relief."""
+    from hdgear.analysis.relief import relief_of
+    relief = relief_of(sol)
+    if relief is None:
+        return 0.0
+
+    def area(P):
+        return 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+    zs = np.linspace(relief.zs[0], relief.zs[-1], n + 1)
+    removed = np.array([area(relief.base) - area(relief.tooth_at(float(z))[0]) for z in zs])
+    return sol.design.gear.z_flex * abs(float(np.sum(0.5 * (removed[1:] + removed[:-1]) * np.diff(zs))))
 
 
 # --------------------------------------------------------------------------- files

@@ -13,7 +13,8 @@ Files written (all mm):
                             flexspline shown as manufactured (undeformed)
 ``*.stl``                   binary STL, chord ``export.stl_linear``, angle ``export.stl_angular_deg``
 ``*.dxf``                   R2010 DXF of the 2D outlines: LINE/ARC (``export.dxf = "arcs"``) or
-                            LWPOLYLINE/SPLINE (``"splines"``), see :func:`write_dxf`
+                            LWPOLYLINE/SPLINE (``"splines"``), see :func:`write_dxf`; a relieved
+                            flexspline's is its design section (no 2D wire cuts a relieved flank)
 ``profiles.csv``            exact profile points of all three outlines (see :func:`write_csv`)
 ``cad_report.json``         what was measured: fit deviation, poles, volumes, triangles, times
 ==========================  ================================================================
@@ -657,6 +658,11 @@ def cad_report(solution, parts: dict[str, Part], triangles: dict[str, int], file
         }
         if dxf and name in dxf:
             out["parts"][name]["dxf"] = dxf[name]
+        if "relieved" in p.report:
+            rel = dict(p.report["relieved"])
+            rel["dxf"] = ("the design section's profile (unrelieved): the relieved flanks change along the "
+                          "axis, so a 2D wire (EDM) cannot cut them; the STEP and STL carry the relief")
+            out["parts"][name]["relief"] = rel
     for key, path in files.items():
         out["files"][key] = {"bytes": path.stat().st_size}
     return out

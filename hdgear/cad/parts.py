@@ -3,7 +3,9 @@
 All parts stand on the gear axis (Z) with their lowest face at z = 0, mm:
 
 * circular spline: internal-toothed ring z ∈ [0, width], outer cylinder, bolt holes;
-* flexspline, cup type: toothed rim z ∈ [0, width] at the open end, the cup wall
+* flexspline, cup type: toothed rim z ∈ [0, width] at the open end (relieved where the design's
+  coning relief applies: one lofted B-spline face per tooth arc, :mod:`hdgear.cad.relieved` and
+  :mod:`hdgear.cad.rim`; else the prism of the design section's profile), the cup wall
   (thickness ``wall`` < d, flush with the rim's bore) up to z = cup_length, the
   diaphragm z ∈ [cup_length − diaphragm_thickness, cup_length], and the hub boss
   inside the cup with its bore and bolt holes; ring type: the toothed rim alone;
@@ -197,20 +199,21 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     cup = d.flexspline.type == "cup"
     L, t = v["cup_length"], v["diaphragm_thickness"]
 
-    shell = ShellBuilder()
-    inner = Prism(_circle_loop((0, 0), r_i, 0.0, ccw=False), (L - t) if cup else w)
-    shell.add_all(inner.faces())
     relieved = _relieved_rim(solution, prof, w)
+    shell = ShellBuilder()
     if relieved is None:                       # the prism rim: every section the design section's
         verts, edges = profile_edges(prof, 0.0)
         teeth = Prism([(e, True) for e in edges], w)
         shell.add_all(teeth.faces())
-        top_verts, top_edges = _swept(teeth, verts, edges)
     else:
         rim, rim_report = relieved
         shell.add_all(rim.faces)
         (verts, edges), (top_verts, top_edges) = rim.bottom, rim.top
         per = rim.per
+    inner = Prism(_circle_loop((0, 0), r_i, 0.0, ccw=False), (L - t) if cup else w)
+    shell.add_all(inner.faces())
+    if relieved is None:
+        top_verts, top_edges = _swept(teeth, verts, edges)
     bottom = _ToothedLayer(verts, edges, per, 0.0, r_o, toothed_inside=False)
     top = _ToothedLayer(top_verts, top_edges, per, w, r_o, toothed_inside=False)
     shell.add_all(bottom.sectors, reverse=True)
