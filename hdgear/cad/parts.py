@@ -3,7 +3,9 @@
 All parts stand on the gear axis (Z) with their lowest face at z = 0, mm:
 
 * circular spline: internal-toothed ring z ∈ [0, width], outer cylinder, bolt holes;
-* flexspline, cup type: toothed rim z ∈ [0, width] at the open end, the cup wall
+* flexspline, cup type: toothed rim z ∈ [0, width] at the open end (relieved where the design's
+  coning relief applies: one lofted B-spline face per tooth arc, :mod:`hdgear.cad.relieved` and
+  :mod:`hdgear.cad.rim`; else the prism of the design section's profile), the cup wall
   (thickness ``wall`` < d, flush with the rim's bore) up to z = cup_length, the
   diaphragm z ∈ [cup_length − diaphragm_thickness, cup_length], and the hub boss
   inside the cup with its bore and bolt holes; ring type: the toothed rim alone;
@@ -71,6 +73,9 @@ def _bolt_loops(count_: int, circle_d: float, hole_d: float, z: float, phase: fl
         out.append(_circle_loop(c, 0.5 * hole_d, z, ccw=False))
     return out
 
+
+#: Relative error of the adaptive volume of a relieved flexspline (its exact volume is met to < 1e-6, measured).
+RELIEVED_VOLUME_EPS = 1e-6
 
 #: Teeth per sector of an end face (measured: see docs/cad.md); the last sector may hold fewer.
 TEETH_PER_SECTOR = 1
@@ -194,13 +199,21 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     cup = d.flexspline.type == "cup"
     L, t = v["cup_length"], v["diaphragm_thickness"]
 
-    verts, edges = profile_edges(prof, 0.0)
+    relieved = _relieved_rim(solution, prof, w)
     shell = ShellBuilder()
-    teeth = Prism([(e, True) for e in edges], w)
+    if relieved is None:                       # the prism rim: every section the design section's
+        verts, edges = profile_edges(prof, 0.0)
+        teeth = Prism([(e, True) for e in edges], w)
+        shell.add_all(teeth.faces())
+    else:
+        rim, rim_report = relieved
+        shell.add_all(rim.faces)
+        (verts, edges), (top_verts, top_edges) = rim.bottom, rim.top
+        per = rim.per
     inner = Prism(_circle_loop((0, 0), r_i, 0.0, ccw=False), (L - t) if cup else w)
-    shell.add_all(teeth.faces())
     shell.add_all(inner.faces())
-    top_verts, top_edges = _swept(teeth, verts, edges)
+    if relieved is None:
+        top_verts, top_edges = _swept(teeth, verts, edges)
     bottom = _ToothedLayer(verts, edges, per, 0.0, r_o, toothed_inside=False)
     top = _ToothedLayer(top_verts, top_edges, per, w, r_o, toothed_inside=False)
     shell.add_all(bottom.sectors, reverse=True)
@@ -213,10 +226,35 @@ def flexspline_solid(solution, profile: Profile | None = None) -> Part:
     solid = shell.solid()
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.flexspline_volume(solution)
-    vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact)
-    return Part("flexspline", solid, prof, vol, v_exact,
-                {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
-                 "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build})
+    vol = check_solid(solid, f"flexspline ({d.flexspline.type})", v_exact,
+                      adaptive_eps=None if relieved is None else RELIEVED_VOLUME_EPS)
+    report = {"type": d.flexspline.type, "faces": count(solid, TopAbs_FACE), "fit_s": t_fit,
+              "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build}
+    if relieved is not None:
+        report["relieved"] = rim_report
+    return Part("flexspline", solid, prof, vol, v_exact, report)
+
+
+def _relieved_rim(solution, prof: Profile, width: float):
+    """The relieved rim (:class:`~hdgear.cad.rim.RelievedRim`) and what was measured making it, or None
+    where the flexspline has no relief (a ring, ``coning = "none"``)."""
+    from ..analysis.relief import relief_of
+    relief = relief_of(solution)
+    if relief is None:
+        return None
+    from .relieved import relieved_surfaces
+    from .rim import RelievedRim
+    t0 = time.perf_counter()
+    surfaces = relieved_surfaces(relief, solution.design.export.spline_tol)
+    t_fit = time.perf_counter() - t0
+    root = next(p for p in prof.pieces if p.label == "root-land")
+    rim = RelievedRim(surfaces, solution.design.gear.z_flex, root.radius, width)
+    return rim, {"sections_mm": [float(z) for z in relief.zs],
+                 "depth_um": [s.depth * 1e3 for s in relief.sections],
+                 "surfaces": [{"label": s.label, "poles_u": int(s.poles.shape[0]), "poles_v": int(s.poles.shape[1]),
+                               "degree_u": s.degree_u, "deviation_um": s.deviation * 1e3} for s in surfaces],
+                 "max_deviation_um": max(s.deviation for s in surfaces) * 1e3,
+                 "fit_s": t_fit, "faces_s": time.perf_counter() - t0 - t_fit}
 
 
 def _cup_body(shell: ShellBuilder, d, v: dict, rim_top: _ToothedLayer, inner: Prism, r_o: float) -> None:
