@@ -2,20 +2,19 @@
 
 :func:`hdgear.analysis.relief.relief_of` gives the relieved tooth in a few transverse
 sections, each the same K points in the same order (:attr:`Relief.base`), and the law
-between them: every point's coordinates follow the PCHIP through its positions in the
-sections (:meth:`Relief.tooth_at`). A :class:`FlankSurface` follows that law exactly up to
-one fit:
+between them: every point moves on the straight line between its positions in the two
+neighbouring sections (:meth:`Relief.tooth_at`). A :class:`FlankSurface` follows that law
+exactly up to one fit:
 
 * **across the tooth (u)**: the piece's points in a section are fitted by a clamped cubic
   B-spline with fixed parameters (chord length of the unrelieved piece) and knots common
   to every section, its end poles the end points (so neighbouring pieces share their
   boundary curves bit for bit). With the parameters fixed the fit is one linear map M,
   poles = M·points, the same in every section;
-* **along the axis (v = z, mm)**: the PCHIP of the points is, on each interval between two
-  sections, a cubic Hermite of their values and slopes there; M carries both onto the poles,
-  so a cubic B-spline in v with double interior knots at the sections (C1) whose poles are the
-  Bézier poles of those Hermite cubics is, at every z, exactly M·tooth_at(z): the least-squares
-  fit of the relieved tooth at z, not of its sections only.
+* **along the axis (v = z, mm)**: degree 1 with a knot at every relief section (ruled between
+  sections), its poles M·points of each section, so that at every z the surface's section is
+  exactly M·tooth_at(z): the least-squares fit of the relieved tooth there, not of its sections
+  only.
 
 The number of u-poles is the smallest (from 4) for which that fit stays within the tolerance
 at every section, at the midpoints and quarter points between them, both ways (each point's foot
@@ -40,7 +39,8 @@ TEST_FRACTIONS = (0.25, 0.5, 0.75)
 
 @dataclass(frozen=True)
 class FlankSurface:
-    """One arc of the relieved tooth as a bicubic B-spline surface (tooth 0, gear frame, mm).
+    """One arc of the relieved tooth as a B-spline surface, cubic (or linear) across, linear along the
+    axis (tooth 0, gear frame, mm).
 
     Attributes
     ----------
@@ -48,8 +48,8 @@ class FlankSurface:
         The tooth's piece (``"flank:concave"``, ``"tip-land"`` …).
     u_knots : ndarray (nu + 4,)
         Clamped on [0, 1], uniform interior knots.
-    v_knots : ndarray (nv + 4,)
-        Clamped on [z_0, z_n] (mm), double interior knots at the relief sections.
+    v_knots : ndarray (nv + 2,)
+        Clamped on [z_0, z_n] (mm), a knot at every relief section (degree 1).
     poles : ndarray (nu, nv, 3)
         x, y, z.
     deviation : float
@@ -63,7 +63,7 @@ class FlankSurface:
     deviation: float
     span: tuple[int, int]
     degree_u: int = 3
-    degree_v: int = 3
+    degree_v: int = 1
 
     def section(self, z: float) -> BSpline:
         """The surface's curve at height z (x, y), a B-spline in u."""
@@ -72,22 +72,19 @@ class FlankSurface:
 
 
 def surface_pieces(pieces: list[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
-    """The tooth's pieces (first, last point, label) with the chord next to each tip corner A split off.
+    """The tooth's pieces (first, last point, label) with the tip land's first and last chords split off.
 
-    Where the relief cuts the tip back, the relieved flank is carried on straight from its last
-    moved point to the tip circle (:meth:`Relief._relieved`): the relieved boundary turns there by
-    a quarter radian and more (measured on the default design), a corner no cubic across the flank
-    can follow within a micrometre. That chord, a straight segment in every section, becomes its
-    own surface (degree 1 across), so the corner is an edge of the part.
+    Where the relief reaches a tip corner A, the corner moves in along the flank's normal and the
+    tip land is cut back on its circle (:meth:`Relief._section`): the chord between them, a straight
+    segment in every section, turns against both the flank and the tip circle by up to a quarter
+    radian, corners no cubic across can follow within a micrometre. Each of the two chords becomes
+    its own surface (degree 1 across), so both corners are edges of the part. (Unrelieved, the
+    chord is one chord of the tip circle, within the check's sag of it.)
     """
     out = []
-    for k, (a, b, label) in enumerate(pieces):
-        before = k > 0 and pieces[k - 1][2] == "tip-land"
-        after = k + 1 < len(pieces) and pieces[k + 1][2] == "tip-land"
-        if label.startswith("flank") and after and b - a >= 2:
-            out += [(a, b - 1, label), (b - 1, b, "flank:tip-chord")]
-        elif label.startswith("flank") and before and b - a >= 2:
-            out += [(a, a + 1, "flank:tip-chord"), (a + 1, b, label)]
+    for a, b, label in pieces:
+        if label == "tip-land" and b - a >= 3:
+            out += [(a, a + 1, "tip-chord"), (a + 1, b - 1, label), (b - 1, b, "tip-chord")]
         else:
             out.append((a, b, label))
     return out
@@ -125,32 +122,16 @@ def _deviation(spline: BSpline, P: np.ndarray, u: np.ndarray) -> float:
     return float(max(d_pts.max(), d_curve.max()))
 
 
-def _hermite_poles(values: np.ndarray, slopes: np.ndarray, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Poles (…, 2n + 2) and full knots of the C1 cubic B-spline in z through ``values`` (…, n + 1) with
-    ``slopes`` at ``zs`` (n + 1,): per interval the Bézier poles of the Hermite cubic, double knots inside."""
-    h = np.diff(zs)
-    out = [values[..., 0], values[..., 0] + h[0] / 3.0 * slopes[..., 0]]
-    for k in range(1, len(zs) - 1):
-        out += [values[..., k] - h[k - 1] / 3.0 * slopes[..., k], values[..., k] + h[k] / 3.0 * slopes[..., k]]
-    out += [values[..., -1] - h[-1] / 3.0 * slopes[..., -1], values[..., -1]]
-    knots = np.r_[[zs[0]] * 4, np.repeat(zs[1:-1], 2), [zs[-1]] * 4]
-    return np.stack(out, -1), knots
-
-
 def relieved_surfaces(relief, tol: float, degree: int = 3, max_poles: int = 60) -> list[FlankSurface]:
-    """One :class:`FlankSurface` per piece of :attr:`Relief.pieces` (left root corner → right root corner)."""
-    if degree != 3:
-        raise ValueError("the surfaces are cubic in z (the PCHIP law); keep degree 3 across as well")
+    """One :class:`FlankSurface` per piece of :func:`surface_pieces` (left root corner → right root corner)."""
     zs = np.asarray(relief.zs, float)
     r_m = float(relief.solution.kinematics.r_m)
     values = np.stack([s.points for s in relief.sections])                       # (n+1, K, 2)
-    slopes = relief._interpolant.derivative()(zs)                                 # (n+1, K, 2)
     h = np.diff(zs)
     z_test = np.sort(np.r_[zs, np.concatenate([zs[:-1] + f * h for f in TEST_FRACTIONS])])
     tests = [(float(z), relief.tooth_at(float(z))[0]) for z in z_test]
-    # the gear frame is affine in S1: the map commutes with it (slopes take its linear part only)
     G_val = to_gear_frame(values, r_m)
-    G_slope = np.stack([slopes[..., 1], slopes[..., 0]], -1)
+    v_knots = np.r_[zs[0], zs, zs[-1]]                                          # degree 1, clamped
     out = []
     for a, b, label in surface_pieces(relief.pieces):
         u = _chord_params(relief.base[a:b + 1])
@@ -172,10 +153,6 @@ def relieved_surfaces(relief, tol: float, degree: int = 3, max_poles: int = 60) 
             deg, n, dev = 1, b - a + 1, 0.0
             knots, M = np.r_[0.0, u, 1.0], np.eye(n)
         pu = np.einsum("im,kmc->ikc", M, G_val[:, a:b + 1])                       # (nu, n+1, 2)
-        du = np.einsum("im,kmc->ikc", M, G_slope[:, a:b + 1])
-        xy, v_knots = _hermite_poles(np.moveaxis(pu, -1, 0), np.moveaxis(du, -1, 0), zs)   # (2, nu, nv)
-        zz, _ = _hermite_poles(zs[None, :], np.ones((1, len(zs))), zs)            # z(v) = v exactly
-        poles = np.concatenate([np.moveaxis(xy, 0, -1), np.broadcast_to(zz[0][None, :, None],
-                                                                          (n, zz.shape[1], 1))], -1)
-        out.append(FlankSurface(label, knots, v_knots, np.ascontiguousarray(poles), dev, (a, b), deg))
+        poles = np.concatenate([pu, np.broadcast_to(zs[None, :, None], (n, len(zs), 1))], -1)
+        out.append(FlankSurface(label, knots, v_knots, np.ascontiguousarray(poles), dev, (a, b), deg, 1))
     return out

@@ -113,7 +113,8 @@ class RelievedRim:
             vb = [vertex(c[0, :2], 0.0) for c in cols]
             vt = [vertex(c[-1, :2], width) for c in cols]
             vk = surfaces[0].v_knots
-            sides = [_edge(_curve(c, vk, 3), vb[k], vt[k], z0, z1, "a flank boundary") for k, c in enumerate(cols)]
+            dv = surfaces[0].degree_v
+            sides = [_edge(_curve(c, vk, dv), vb[k], vt[k], z0, z1, "a flank boundary") for k, c in enumerate(cols)]
             bot, top = [], []
             for k, (s, p) in enumerate(zip(surfaces, poles)):
                 eb = _edge(_curve(p[:, 0], s.u_knots, s.degree_u), vb[k], vb[k + 1], 0.0, 1.0, s.label)
