@@ -215,3 +215,32 @@ def test_the_3d_check_finds_a_straight_cups_interference_with_its_axial_extent()
     inner = r.sections[-1]
     assert deepest["depth_mm"] == pytest.approx(inner.max_penetration, abs=max(4 * r.sag, 0.02 * inner.max_penetration))
     assert set(p["tooth"] for p in pieces) <= set(r.interfering_teeth)
+
+
+def test_only_the_3d_check_sees_a_relief_that_undercuts_between_sections(monkeypatch):
+    """A planted fault between the sampled sections: the relief interpolated along the axis by a smooth
+    cubic (PCHIP) instead of the chord, with no allowance. PCHIP flattens where a point's relief starts
+    from zero and falls short of what the section between needs (the law hdgear used first). Every 2D
+    section (the relief's own) is clear; the 3D check, slicing between them, finds the teeth."""
+    from scipy.interpolate import PchipInterpolator
+
+    from hdgear.analysis import relief as RL
+
+    def pchip_tooth_at(self, z):
+        for sec in self.sections:
+            if sec.z == z:
+                return sec.points, (sec.depth, sec.allowance)
+        P = PchipInterpolator(self.zs, np.stack([s.points for s in self.sections]), axis=0)(z)
+        return P, (float(RL._distance_to_polyline(self.base, P).max()), self.allowance(z))
+
+    monkeypatch.setattr(RL.Relief, "tooth_at", pchip_tooth_at)
+    sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"relief_clearance": 0.0}))
+    r = run_check(sol, angles=4)
+    assert not r.interference_2d and not r.interference_sections
+    assert r.interference_3d and r.interference
+    assert r.teeth_only_3d and r.teeth_only_3d == r.interfering_teeth
+    relief_z = list(relief_of(sol).zs)
+    for p in r.interferences_3d:
+        # between two relief sections, away from both
+        assert all(abs(p["deepest_at_z_mm"] - z) > 0.1 for z in relief_z), p
+    assert "INTERFERENCE" in r.summary()

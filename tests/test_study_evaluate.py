@@ -124,6 +124,6 @@ def test_solids_when_asked_give_the_parts_volumes():
     metrics = ["flexspline_volume_mm3", "circular_spline_volume_mm3", "wave_generator_volume_mm3"]
     row = ev.evaluate(_task(default_design(), metrics, solids=True))
     assert row["status"] == "ok" and row["solids_s"] > 0
-    assert row["flexspline_volume_mm3"] == pytest.approx(7726.608, abs=0.01)       # README, Solids: Measured
+    assert row["flexspline_volume_mm3"] == pytest.approx(7715.962, abs=0.01)       # README, Solids: Measured (relieved)
     assert row["circular_spline_volume_mm3"] == pytest.approx(13002.388, abs=0.01)
     assert row["wave_generator_volume_mm3"] == pytest.approx(15837.705, abs=0.01)

@@ -172,9 +172,16 @@ class CheckResult:
                      f"period ({np.degrees(mesh_period(self.z_circ)):.4f}°), tolerance {self.tolerance * 1e3:g} µm")
         if self.interference:
             deepest = max(self.interferences, key=lambda o: o.depth, default=None)
+            where = [f"{sum(1 for a in self.angles if a.overlaps or a.pieces_3d)} of {len(self.angles)} angles "
+                     "at the design section or in 3D"]
+            bad = [sec for sec in self.sections if sec.max_penetration > self.tolerance]
+            if bad:
+                where.append(f"{len(bad)} of {len(self.sections)} sections across the face")
             lines.append(f"INTERFERENCE: {len(self.interfering_teeth)} teeth "
-                         f"({_list(self.interfering_teeth)}) at {sum(1 for a in self.angles if a.overlaps)} of "
-                         f"{len(self.angles)} angles")
+                         f"({_list(self.interfering_teeth)}) at {', '.join(where)}")
+            if self.with_3d and self.teeth_only_3d:
+                lines.append(f"  only the 3D check finds teeth {_list(self.teeth_only_3d)} (between the sections "
+                             "checked in 2D, or from the teeth's lean)")
             if deepest is not None:
                 lines.append(f"  deepest: {deepest.depth * 1e3:.2f} µm at tooth {deepest.tooth} "
                              f"(space {deepest.space}), θ = {np.degrees(deepest.theta):.4f}°, "
