@@ -7,6 +7,8 @@ another in one invocation of this script so that they share the machine's state:
   circular spline's STEP (the least any tool must do to hand a machinist the ring);
 * **build**: ``hdgear build`` of the default design (the solids and files in their
   child process alongside the check and the figures, as the command does);
+* **straight**: the same design with ``[flexspline] coning = "none"`` (a straight-toothed cup: no relief
+  to solve or loft; the check still runs every section and the coned rim in 3D, and exits 1);
 * **draft**: ``hdgear build --draft`` of the same design;
 * with ``--in-process``, also the build with the solids made in-process after the figures.
 
@@ -79,6 +81,8 @@ class Timed(Progress):
 d = load_design(sys.argv[1]) if sys.argv[1] != "-" else default_design()
 if sys.argv[3] == "draft":
     d = draft_design(d)
+if sys.argv[3] == "straight":
+    d = d.with_changes(flexspline={"coning": "none"})
 p = Timed()
 r = build(d, sys.argv[2], progress=p, cad_process=sys.argv[3] != "in-process")
 me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -110,7 +114,7 @@ def main() -> None:
     ap.add_argument("--in-process", action="store_true", help="also build with the solids made in-process")
     ap.add_argument("--design", default="-", help="design file (default: the built-in wei2025)")
     args = ap.parse_args()
-    modes = ["child", "draft"] + (["in-process"] if args.in_process else [])
+    modes = ["child", "straight", "draft"] + (["in-process"] if args.in_process else [])
     walls = {m: [] for m in ["floor", *modes]}
     stage_wall = {m: [] for m in modes}
     stage_cpu = {m: [] for m in modes}
@@ -132,7 +136,8 @@ def main() -> None:
     for key in floor_parts[0]:
         print(f"  {key:<22}{_median(floor_parts, key):8.2f} s")
     print(f"  {'process wall':<22}{floor:8.2f} s\n")
-    names = {"child": "hdgear build", "draft": "build --draft", "in-process": "build, solids in-process"}
+    names = {"child": "hdgear build", "straight": "build, coning = none", "draft": "build --draft",
+             "in-process": "build, solids in-process"}
     stages = []
     for m in modes:
         for row in stage_wall[m]:

@@ -1,9 +1,12 @@
 """Benchmark: ``hdgear check`` on the default design, 32 angles, 2D and 3D together.
 
-Two measurements, medians over ``--repeat`` runs:
+Three measurements, medians over ``--repeat`` runs:
 
 * the whole command as a user runs it (a fresh process: imports, solve, check, verdict);
-* the stages inside one process (the ``times`` the check records), plus the solve.
+* the stages inside one process (the ``times`` the check records), plus the solve;
+* the check across the face (the cup's coning: relief, sections, the coned rim in 3D) beside the
+  check of the design section alone with a straight prism in 3D, as before coning was modelled
+  (``run_check(..., sections=False)``), interleaved in one run, with their ratio.
 
 Not a test: these machines are shared and noisy; the goal is under 5 s for the command on 2 cores.
 
@@ -60,6 +63,18 @@ def main() -> None:
     print(f"{'  imports (once, this process)':<34} {t_import:>9.3f}")
     for k, v in stages.items():
         print(f"{'  ' + k:<34} {statistics.median(v):>9.3f} {min(v):>8.3f}")
+    before, after = [], []
+    for _ in range(args.repeat):
+        for sections, out in ((False, before), (True, after)):
+            sol = solve(default_design())            # a fresh solution: the relief is solved inside
+            t = time.perf_counter()
+            run_check(sol, angles=args.angles, sections=sections)
+            out.append(time.perf_counter() - t)
+    print()
+    print(f"{'check (solve excluded)':<44} {'median s':>9} {'min s':>8}")
+    print(f"{'design section only, prism in 3D (before)':<44} {statistics.median(before):>9.3f} {min(before):>8.3f}")
+    print(f"{'across the face: relief, sections, coned 3D':<44} {statistics.median(after):>9.3f} {min(after):>8.3f}")
+    print(f"{'ratio of medians':<44} {statistics.median(after) / statistics.median(before):>9.2f}")
     print()
     print("The 3D intersections run in worker processes while this process does the 2D work;")
     print("'3D manifold3d (waiting)' is the time left waiting for them after the 2D work is done.")

@@ -17,6 +17,7 @@ each other, a land take a negative width or the wall vanish is refused with a
 
 from __future__ import annotations
 
+import contextvars
 import difflib
 import math
 import tomllib
@@ -203,6 +204,8 @@ BOUNDS: dict[str, tuple] = {
     "export.stl_linear": (5e-4, 0.5, False, False, "mm"),
     "export.stl_angular_deg": (1.0, 45.0, False, False, "deg"),
 }
+#: True while :mod:`hdgear.geometry.coning` derives a transverse section's design from a validated one.
+SECTION_OF_A_CUP = contextvars.ContextVar("hdgear_section_of_a_cup", default=False)
 #: Derived circumferential backlash, as a multiple of the module (0.02·m: 7.9 µm and 0.85 arcmin on the
 #: paper's drive; the lost motion 0.04/Zc rad is the same for any module).
 DEFAULT_BACKLASH_M = 0.02
@@ -565,8 +568,10 @@ class Design:
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"w0 = {dv.w0:.4g} mm is over a quarter of the neutral radius {dv.r_m:.4g} mm")
         # out of mesh at the minor axis: the flexspline's tips must clear the circular spline's
+        # (not asked of a transverse section of a cup away from the design section: there the check
+        # reports the teeth that do not leave mesh as interference, see hdgear.geometry.coning)
         r_tip_minor = dv.b + self.flexspline.d / 2.0 + dv.hf + dv.ha
-        if r_tip_minor >= dv.r_add_circ:
+        if r_tip_minor >= dv.r_add_circ and not SECTION_OF_A_CUP.get():
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"too little deformation: at the minor axis the flexspline's tips "
                               f"(radius {r_tip_minor:.4f} mm) do not clear the circular spline's tips "

@@ -79,8 +79,8 @@ def test_junit_report_has_one_case_per_gate(tmp_path, capsys):
     root = ET.parse(junit).getroot()
     suite = root.find("testsuite")
     cases = suite.findall("testcase")
-    assert len(cases) == len(data["gates"]) == 4
-    assert int(suite.get("failures")) == 1 and int(suite.get("tests")) == 4
+    assert len(cases) == len(data["gates"]) == 5            # interference (2D, across the face) and three limits
+    assert int(suite.get("failures")) == 1 and int(suite.get("tests")) == 5
     failed = [c for c in cases if c.find("failure") is not None]
     assert [c.get("name") for c in failed] == ["teeth in mesh"]
     assert "--min-teeth-in-mesh" in failed[0].find("failure").get("message")
@@ -122,6 +122,6 @@ def test_the_readmes_ci_example_runs_as_written(tmp_path):
                            env=dict(os.environ, PATH=f"{bindir}:{os.environ['PATH']}"))
         assert r.returncode == 0, (line, r.stderr[-2000:])
     data = json.loads((tmp_path / "check.json").read_text())
-    assert data["interference"] is False and len(data["gates"]) == 3
+    assert data["interference"] is False and len(data["gates"]) == 4    # the README example: one more, across the face
     ET.parse(tmp_path / "check.xml")
     assert re.search(r"--min-teeth-in-mesh 80", lines[-1])

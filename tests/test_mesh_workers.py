@@ -90,7 +90,7 @@ def test_workers_do_not_import_from_the_current_directory(tmp_path, monkeypatch,
         (cwd / f"{name}.py").write_text(PLANT.format(dir=str(marks), name=name))
     (cwd / "hdgear" / "__init__.py").write_text(PLANT.format(dir=str(marks), name="hdgear"))
     monkeypatch.chdir(cwd)
-    r = run_check(w0_110, angles=2, against=solution, with_3d=True, workers=2)
+    r = run_check(w0_110, angles=2, against=solution, with_3d=True, workers=2, sections=False)
     assert sorted(os.listdir(marks)) == []
     assert r.interference_3d
     for a in r.angles:

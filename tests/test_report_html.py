@@ -258,7 +258,7 @@ def test_page_is_self_contained(built):
 def test_every_figure_and_the_model_are_embedded(built):
     text, figures = built["text"], built["figures"]
     pngs = [p for p in figures if p.suffix == ".png"]
-    assert len(pngs) == 9
+    assert len(pngs) == 10
     blobs = re.findall(r'<img src="data:image/png;base64,([A-Za-z0-9+/=]+)"', text)
     assert len(blobs) == len(pngs) == text.count("<img ")
     assert sorted(base64.b64decode(b) for b in blobs) == sorted(p.read_bytes() for p in pngs)

@@ -83,6 +83,12 @@ class AssembledState:
     lands: np.ndarray
     inner_wall: np.ndarray
 
+    def half(self) -> "AssembledState":
+        """The first half of the teeth (their lands, frames and spaces); the inner wall whole."""
+        h = len(self.origin) // 2
+        return AssembledState(self.theta, self.origin[:h], self.axis[:h], self.phi[:h], self.space[:h],
+                              self.teeth[:h], self.lands[:h], self.inner_wall)
+
     @property
     def outline(self) -> np.ndarray:
         """The closed deformed outline polygon, counter-clockwise, first point not repeated, (N, 2)."""

@@ -218,6 +218,8 @@ class CheckResult:
             where = ""
             if sec.max_penetration > self.tolerance:
                 where = f"  INTERFERENCE, teeth {_list(sec.interfering_teeth, 8)}"
+            if sec.in_contact and sec.max_penetration <= self.tolerance:
+                where = "  in contact (carries load)"
             lines.append(f"    z = {sec.z:7.3f} mm  w0* = {sec.w0_coef:.4f}{mark}: penetration "
                          f"{sec.max_penetration * 1e3:.3f} µm, min clearance {sec.min_clearance * 1e3:.3f} µm, "
                          f"{sec.engaged_teeth} teeth in mesh{relief}{where}")

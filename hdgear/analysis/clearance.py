@@ -110,6 +110,15 @@ class ToothClearance:
     def flank(self) -> np.ndarray:
         return np.minimum(self.left, self.right)
 
+    def doubled(self, phi: np.ndarray) -> "ToothClearance":
+        """The numbers of the first half of the teeth repeated for the second (a half-turn symmetric
+        state), with the whole ring's polar angles ``phi``."""
+        rep = lambda a: np.concatenate([a, a])          # noqa: E731
+        return ToothClearance(theta=self.theta, phi=phi, left=rep(self.left), right=rep(self.right),
+                              tip=rep(self.tip), root=rep(self.root), play_ccw=rep(self.play_ccw),
+                              play_cw=rep(self.play_cw), backlash=rep(self.backlash), depth=rep(self.depth),
+                              engaged=rep(self.engaged))
+
 
 class ClearanceEngine:
     """Clearances of an :class:`Assembly`, vectorised over all teeth of a state."""
@@ -198,8 +207,17 @@ class ClearanceEngine:
 
     # ------------------------------------------------------------------ one state
     def evaluate(self, state: AssembledState) -> ToothClearance:
+        """Every tooth's numbers at ``state``; a state symmetric under a half turn (see
+        :func:`~hdgear.analysis.check.half_turn_symmetric`) is evaluated on its first half of the
+        teeth and the second half given the same numbers."""
+        from .check import half_turn_symmetric
+        if half_turn_symmetric(state):
+            return self._evaluate(state.half()).doubled(state.phi)
+        return self._evaluate(state)
+
+    def _evaluate(self, state: AssembledState) -> ToothClearance:
         asm = self.asm
-        z = asm.z_flex
+        z = len(state.origin)
         alpha = state.space * asm.pitch_circ
         ca, sa = np.cos(alpha), np.sin(alpha)
         # every tooth's points into the frame of its space: rotate by −α, (Zr, ..., 2)
@@ -245,7 +263,7 @@ class ClearanceEngine:
     def _arc_tooth(self, rot, local, O, n, t):
         """Flank and tip clearances of the tooth form's rigid tooth (exact arcs both ways)."""
         asm = self.asm
-        z = asm.z_flex
+        z = len(O)
         # circular spline → rigid tooth, in S1 of every tooth: (Zr, Nw)
         W = self.window
         rel_x = W[None, :, 0] - O[:, None, 0]

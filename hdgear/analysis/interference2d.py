@@ -75,6 +75,10 @@ class Overlap2D:
                               f"{shapely.is_valid_reason(ring)}")
         shapely.prepare(ring)
         self.ring = ring
+        self.r_out = r_out
+        half = shapely.clip_by_rect(ring, 0.0, -2.0 * r_out, 2.0 * r_out, 2.0 * r_out)
+        shapely.prepare(half)
+        self.ring_half = half            # x ≥ 0: for states symmetric under a half turn
 
     def band(self, state: AssembledState) -> shapely.Polygon:
         band = shapely.Polygon(state.outline, [state.inner_wall[::-1]])
@@ -84,11 +88,30 @@ class Overlap2D:
         return band
 
     def overlaps(self, state: AssembledState) -> list[Overlap]:
-        """Every overlap piece at this state (empty when nothing overlaps)."""
+        """Every overlap piece at this state (empty when nothing overlaps).
+
+        A state symmetric under a half turn (:func:`~hdgear.analysis.check.half_turn_symmetric`) is
+        intersected on the half x ≥ 0 and each piece given its twin half a turn away; the cut runs
+        within a mesh period of the minor axis, where the teeth are out of mesh, and if a piece
+        reaches it anyway the whole ring is intersected instead."""
+        from .check import half_turn_symmetric
         band = self.band(state)
-        if not shapely.intersects(self.ring, band):
+        if half_turn_symmetric(state) and self.asm.z_circ % 2 == 0:
+            half = shapely.clip_by_rect(band, 0.0, -2.0 * self.r_out, 2.0 * self.r_out, 2.0 * self.r_out)
+            pieces = self._pieces(state, half, self.ring_half)
+            if all(p.bounds_x > 1e-6 for p in pieces):
+                return [q for p in pieces for q in (p.overlap, self._twin(state, p.overlap))]
+        return [p.overlap for p in self._pieces(state, band, self.ring)]
+
+    def _twin(self, state: AssembledState, o: Overlap) -> Overlap:
+        z, zc = len(state.origin), self.asm.z_circ
+        return Overlap(o.theta, o.area, o.depth, (o.tooth + z // 2) % z, (o.space + zc // 2) % zc,
+                       (-o.where[0], -o.where[1]))
+
+    def _pieces(self, state: AssembledState, band, ring) -> list["_Piece"]:
+        if not shapely.intersects(ring, band):
             return []
-        inter = shapely.intersection(band, self.ring)
+        inter = shapely.intersection(band, ring)
         parts = [g for g in shapely.get_parts(inter) if g.geom_type == "Polygon" and g.area > 0.0]
         if not parts:
             return []
@@ -108,5 +131,13 @@ class Overlap2D:
         diff = (ang[:, None] - tooth_ang[None, :] + np.pi) % (2.0 * np.pi) - np.pi
         tooth = np.argmin(np.abs(diff), axis=1)
         space = np.rint(ang / asm.pitch_circ).astype(int) % asm.z_circ
-        return [Overlap(state.theta, float(shapely.area(p)), float(d), int(i), int(j), (float(c[0]), float(c[1])))
-                for p, d, i, j, c in zip(parts, depth, tooth, space, centre)]
+        minx = shapely.bounds(parts)[:, 0]
+        return [_Piece(Overlap(state.theta, float(shapely.area(p)), float(d), int(i), int(j),
+                               (float(c[0]), float(c[1]))), float(x))
+                for p, d, i, j, c, x in zip(parts, depth, tooth, space, centre, minx)]
+
+
+@dataclass(frozen=True)
+class _Piece:
+    overlap: Overlap
+    bounds_x: float          # the piece's smallest x: where it comes to the half-turn cut

@@ -52,6 +52,8 @@ MAX_ROUNDS = 8
 CONVERGED = 1e-6
 #: Placements per mesh period (wave-generator angles) of the relief's swept region.
 RELIEF_ANGLES = 32
+#: Where the relief would cut the whole tip land away, this fraction of its half-width is kept.
+MIN_TIP = 0.2
 #: Points on each half of the tip land where the relief's new tip corner is first looked for.
 TIP_GRID = 200
 #: Chords of the arcs the relief reaches are this many times shorter than the check's (their sag a
@@ -277,6 +279,12 @@ class Relief:
                 break
             r = np.where(movable & (short > 0.0), r + short, r)
         P = self._relieved(P0, N, (a, b), circle, r, ends)
+        import shapely
+        if not shapely.is_simple(shapely.linestrings(P)):
+            raise DesignError("flexspline.coning", self.solution.design.coning,
+                              f"the coning relief of the section z = {z:g} mm cuts the flexspline tooth through: "
+                              "the circular spline's teeth sweep across it there (set flexspline.design_section "
+                              "= \"middle\", a longer cup_length, or coning = \"none\" to see the interference)")
         final = float(sw.all(P).min())          # every placement, not only the nearest ones: the check
         return RelievedSection(z, w, c, P, r, final, float(d0.min()), P0)
 
@@ -297,10 +305,11 @@ class Relief:
                 out.append(None)
                 continue
             if bad[0] == 0:
-                raise DesignError("flexspline.relief_clearance", self.clearance,
-                                  "the coning relief cuts the flexspline tooth's whole tip land away: a face end "
-                                  "runs too far from the design section's deformation for this tooth (set "
-                                  "flexspline.design_section = \"middle\", a longer cup_length, or coning = \"none\")")
+                # the swept circular spline covers the whole tip land: keep a stub of it (the relief
+                # cannot clear this section; its check reports what is left as interference)
+                self.short_of = getattr(self, "short_of", set()) | {float(getattr(sw, "z", np.nan))}
+                out.append(float(axis + MIN_TIP * (corner - axis)))
+                continue
             lo, hi = t[bad[0] - 1], t[bad[0]]                    # clear, short
             while abs(hi - lo) * radius > 1e-6:
                 mid = 0.5 * (lo + hi)

@@ -50,6 +50,8 @@ class SectionResult:
     relief_depth : float or None
         The relieved tooth's relief thickness in this section (None: not relieved).
     relief_allowance : float or None
+    tolerance : float
+        The check's interference tolerance (for :attr:`in_contact`).
     """
 
     z: float
@@ -66,6 +68,13 @@ class SectionResult:
     engaged_by_angle: np.ndarray = field(repr=False)
     relief_depth: float | None = None
     relief_allowance: float | None = None
+    tolerance: float = 0.0
+
+    @property
+    def in_contact(self) -> bool:
+        """The flanks touch here (smallest clearance within the interference tolerance): this section
+        carries load first; a relieved section a few µm clear takes load only as the teeth deflect."""
+        return bool(self.min_clearance <= self.tolerance)
 
     @property
     def interfering_teeth(self) -> list[int]:
@@ -81,7 +90,8 @@ class SectionResult:
                 "interfering_teeth": self.interfering_teeth,
                 "lost_motion_arcmin": (float(np.degrees(self.lost_motion) * 60.0)
                                        if np.isfinite(self.lost_motion) else None),
-                "relief_depth_mm": self.relief_depth, "relief_allowance_mm": self.relief_allowance}
+                "relief_depth_mm": self.relief_depth, "relief_allowance_mm": self.relief_allowance,
+                "in_contact": self.in_contact}
 
 
 def from_check(result, z: float, w0_coef: float, design_section: bool, relief=None) -> SectionResult:
@@ -95,7 +105,8 @@ def from_check(result, z: float, w0_coef: float, design_section: bool, relief=No
         worst=(int(w.worst_tooth), w.worst_part, float(w.theta)),
         overlaps=[o for a in result.angles for o in a.overlaps], lost_motion=float(result.angles[0].lost_motion),
         clearance_by_angle=np.array([a.min_clearance for a in result.angles]), engaged_by_angle=e,
-        relief_depth=None if relief is None else relief[0], relief_allowance=None if relief is None else relief[1])
+        relief_depth=None if relief is None else relief[0], relief_allowance=None if relief is None else relief[1],
+        tolerance=float(result.tolerance))
 
 
 def run_sections(solution: Solution, main, n: int | None = None, angles: int | None = None,

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Design
+from ..design import SECTION_OF_A_CUP, Design
 from ..errors import DesignError
 
 __all__ = ["Coning", "SECTION_WORDS", "design_section_z"]
@@ -144,9 +144,12 @@ class Coning:
         dv = design.derived
         rim = dv.r_m + w * design.gear.module + design.flexspline.d / 2.0     # every shape: a = r_m + w0
         cs = {"addendum_clearance": dv.r_add_circ - rim, "dedendum_clearance": dv.r_ded_circ - rim - dv.hf - dv.ha}
+        token = SECTION_OF_A_CUP.set(True)
         try:
             return design.with_changes(wave=changes, circular_spline=cs)
         except DesignError as err:
             raise DesignError("flexspline.design_section", design.flexspline.design_section,
                               f"the section z = {z:g} mm from the open end runs at w0_coef = {w:.4f}, which the "
                               f"design cannot take there: {err.parameter} = {err.value!r} {err.reason}") from None
+        finally:
+            SECTION_OF_A_CUP.reset(token)
