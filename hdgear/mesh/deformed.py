@@ -9,7 +9,8 @@ law of :class:`hdgear.geometry.coning.Coning`):
 * **teeth** (undeformed radius ≥ the root corners', between tooth i's root corners C):
   rigid in tooth i's frame, ``O_i + x·t_i + y·n_i`` with (x, y) the point's S1
   coordinates: the 2D teeth to round-off;
-* **root lands** (radius r_C, between tooth i's right corner and tooth i+1's left one, at
+* **root lands** (radius r_C; above it, where a land sector has no material, the land
+  point carried out along the corners' radial lines, so the field stays continuous, between tooth i's right corner and tooth i+1's left one, at
   the fraction u of the angle between them): the 2D land, the neutral curve offset by
   d/2 at the neutral angle linear in u between the two land ends, blended linearly in u
   onto the two rigid corners;
@@ -203,6 +204,14 @@ class DeformationField:
         target = np.where((region == 2)[:, None], on_land, on_tooth)
         s = np.clip((r - self.r_i) / (self.r_C - self.r_i), 0.0, 1.0)
         X = shell + s[:, None] * (target - (base + h_C * nrm))
+        # above the root circle in a land sector (no material; a flank chord's cut point may lie there): the
+        # 2D land point carried out along the corners' radial lines, blended in u (continuous with the teeth)
+        up = (region == 2) & (r > self.r_C)
+        if up.any():
+            sb, cb = np.sin(self.beta_C), np.cos(self.beta_C)
+            j, uu = land[up], u[up][:, None]
+            out_dir = (1.0 - uu) * (sb * t[j] + cb * n[j]) + uu * (-sb * t[nxt[j]] + cb * n[nxt[j]])
+            X[up] = on_land[up] + (r[up] - self.r_C)[:, None] * out_dir
         rigid = region == 0
         X[rigid] = rig(i[rigid], c["local"][rigid])
         return X, rho - self.r_m
