@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import KernelError
 
-__all__ = ["triangulation", "step_triangulation", "read_step_shape"]
+__all__ = ["triangulation", "step_triangulation", "read_step_shape", "step_interference"]
 
 _GRID = 1e-9    # mm: nodes closer than this (on the grid) are one vertex
 
@@ -79,3 +79,15 @@ def step_triangulation(path: Path, linear: float, angular_deg: float) -> tuple[n
     shape = read_step_shape(path)
     mesh(Part(Path(path).stem, shape, None, 0.0, 0.0, {}), linear, angular_deg)
     return triangulation(shape, Path(path).name)
+
+
+def step_interference(solution, flexspline_step: Path, circular_spline_step: Path, theta: float, **kwargs):
+    """:func:`hdgear.mesh.deformed_interference.deformed_interference` of two STEP files (re-imported with OCC and
+    triangulated with the design's ``export.stl_linear`` and ``stl_angular_deg``), the circular spline in its
+    assembly place."""
+    from ..dimensions import placements
+    from ..mesh.deformed_interference import deformed_interference
+    ex = solution.design.export
+    fs = step_triangulation(flexspline_step, ex.stl_linear, ex.stl_angular_deg)
+    cs = step_triangulation(circular_spline_step, ex.stl_linear, ex.stl_angular_deg)
+    return deformed_interference(solution, fs, cs, theta, placements(solution)["circular_spline"][2], **kwargs)

@@ -1,0 +1,131 @@
+"""3D interference of the deformed flexspline body with the circular spline's tessellation.
+
+:func:`deformed_interference` deforms a flexspline mesh to θ (:mod:`.deformed`: every section at
+its own w0, the teeth leaning with the generatrix), intersects it with the circular spline's mesh
+(in its assembly place) using manifold3d, and reports each connected piece of the intersection:
+the flexspline tooth it belongs to, its axial extent (z from the flexspline's open end), its
+normal depth (twice the inradius of its transverse section, the way the 2D check measures an
+overlap, overall and per z) and its volume. The meshes are the parts' tessellations (for a STEP
+file, :func:`hdgear.cad.tessellate.step_interference` re-imports and triangulates it with OCC),
+so a depth is exact to the tessellations' chords: each face lies within ``stl_linear`` of its
+surface, and a depth may be off by the two chords together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import manifold3d as m3
+import numpy as np
+
+from ..errors import KernelError
+from .deformed import DeformationField, deformed_body
+
+__all__ = ["InterferencePiece", "deformed_interference", "END_CLEARANCE"]
+
+#: How far inside a piece's axial ends its first and last depth section lie, mm.
+END_CLEARANCE = 0.02
+
+
+@dataclass(frozen=True)
+class InterferencePiece:
+    """One connected piece of the 3D intersection (mm, mm³; z from the flexspline's open end).
+
+    Attributes
+    ----------
+    tooth : int
+        The flexspline tooth whose deformed axis is nearest the piece in angle.
+    z_min, z_max : float
+        The piece's axial extent.
+    depth : float
+        The largest normal depth over its sections.
+    volume : float
+    depth_by_z : list of (z, depth)
+        The depth of its transverse section at each sampled z.
+    """
+
+    tooth: int
+    z_min: float
+    z_max: float
+    depth: float
+    volume: float
+    depth_by_z: list
+
+    def to_json(self) -> dict:
+        return {"tooth": self.tooth, "z_mm": [self.z_min, self.z_max], "depth_um": self.depth * 1e3,
+                "volume_mm3": self.volume, "depth_by_z_um": [(z, d * 1e3) for z, d in self.depth_by_z]}
+
+
+def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta: float,
+                          circular_spline_z: float = 0.0, z_step: float = 0.25,
+                          field: DeformationField | None = None) -> list[InterferencePiece]:
+    """The pieces where the flexspline, deformed to θ, overlaps the circular spline, deepest first.
+
+    Parameters
+    ----------
+    solution : hdgear.solution.Solution
+        The flexspline's design (the deformation field's).
+    flexspline_mesh, circular_spline_mesh : (vertices, faces) or trimesh.Trimesh
+        The undeformed flexspline (part coordinates) and the circular spline (its own part coordinates).
+    theta : float
+        Wave-generator angle, rad.
+    circular_spline_z : float
+        Where the circular spline's part origin sits along the axis in the flexspline's coordinates
+        (:func:`hdgear.dimensions.placements`).
+    z_step : float
+        Spacing of the transverse sections each piece's depth is measured on, mm.
+    """
+    field = DeformationField(solution) if field is None else field
+    body = deformed_body(flexspline_mesh, field, theta)
+    V, F = _arrays(circular_spline_mesh)
+    V = V + np.array([0.0, 0.0, circular_spline_z])
+    cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
+    _ok(cs, "the circular spline's mesh")
+    inter = _ok(body.manifold ^ cs, "intersecting the deformed flexspline with the circular spline")
+    if inter.is_empty():
+        return []
+    tol = float(solution.design.check.interference_tol)
+    O, _, _ = solution.tooth_frames(theta)
+    tooth_angle = np.arctan2(O[:, 1], O[:, 0])
+    out = []
+    for piece in inter.decompose():
+        _ok(piece, "splitting the intersection")
+        lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
+        # sections inside the piece, clear of its end faces (which the tilt leaves a few µm out of plane)
+        a, b = lo[2] + END_CLEARANCE, hi[2] - END_CLEARANCE
+        zs = np.linspace(a, b, max(2, int(np.ceil((b - a) / z_step)) + 1)) if b > a else np.array([0.5 * (lo[2] + hi[2])])
+        by_z = [(float(z), 2.0 * _inradius(piece.slice(float(z)), tol)) for z in zs]
+        c = 0.5 * (lo + hi)
+        gap = (tooth_angle - np.arctan2(c[1], c[0]) + np.pi) % (2.0 * np.pi) - np.pi
+        out.append(InterferencePiece(tooth=int(np.argmin(np.abs(gap))), z_min=float(lo[2]), z_max=float(hi[2]),
+                                     depth=max(d for _, d in by_z), volume=float(piece.volume()), depth_by_z=by_z))
+    return sorted(out, key=lambda p: -p.depth)
+
+
+def _inradius(section: m3.CrossSection, tolerance: float) -> float:
+    """Largest r for which eroding ``section`` by r leaves area (bisection to 0.1 % or tolerance/1000), at most
+    half the section's smaller bounding-box side."""
+    if section.is_empty() or section.area() <= 0.0:
+        return 0.0
+    x0, y0, x1, y1 = section.bounds()
+    lo, hi = 0.0, 0.5 * min(x1 - x0, y1 - y0) * (1.0 + 1e-9)
+    while hi - lo > max(1e-3 * hi, tolerance * 1e-3):
+        mid = 0.5 * (lo + hi)
+        if section.offset(-mid, m3.JoinType.Round).area() > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _arrays(mesh):
+    if hasattr(mesh, "vertices"):
+        return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+    V, F = mesh
+    return np.asarray(V, float), np.asarray(F, np.int64)
+
+
+def _ok(solid: m3.Manifold, what: str) -> m3.Manifold:
+    if solid.status() != m3.Error.NoError:
+        raise KernelError(f"manifold3d: {what} failed with status {solid.status().name}")
+    return solid
