@@ -164,8 +164,10 @@ def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Prog
     else:
         from .cad.export import export_all
         files = dict(export_all(sol, tmp, progress=progress))
-    stl = {key[:-len(".stl")]: path for key, path in files.items() if key.endswith(".stl")}
-    files.update(write_mesh_formats(stl, placements(sol), tmp))      # 3MF and GLB from those STLs
+    where = placements(sol)
+    # 3MF and GLB from the three parts' STLs (flexspline_deformed.stl has its own assembly_deformed.3mf)
+    stl = {key[:-len(".stl")]: path for key, path in files.items() if key.endswith(".stl") and key[:-len(".stl")] in where}
+    files.update(write_mesh_formats(stl, where, tmp))
     progress.done(f"{len(files)} files")
     for p in figures:
         files[p.name] = p

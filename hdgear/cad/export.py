@@ -12,6 +12,8 @@ Files written (all mm):
 ``assembly.step``           the three parts in place, named and coloured (XCAF): coaxial, mid-planes aligned,
                             flexspline shown as manufactured (undeformed)
 ``*.stl``                   binary STL, chord ``export.stl_linear``, angle ``export.stl_angular_deg``
+``flexspline_deformed.stl``  the flexspline in the assembled state at θ = 0, ``assembly_deformed.3mf`` the three
+                            parts with it (:mod:`hdgear.mesh.deformed_files`)
 ``*.dxf``                   R2010 DXF of the 2D outlines: LINE/ARC (``export.dxf = "arcs"``) or
                             LWPOLYLINE/SPLINE (``"splines"``), see :func:`write_dxf`
 ``profiles.csv``            exact profile points of all three outlines (see :func:`write_csv`)
@@ -579,7 +581,7 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
     except OSError as err:
         raise OutputError(f"cannot create {out_dir}: {err}") from err
     ex = solution.design.export
-    total = 3 + 4 + 3 + 3 + 1 + 1
+    total = 3 + 4 + 3 + 1 + 3 + 1 + 1
     done = 0
     times: dict[str, float] = {}
 
@@ -612,6 +614,9 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
         files[f"{name}.stl"], triangles[name] = write_stl(part, out_dir / f"{name}.stl", ex.stl_linear,
                                                           ex.stl_angular_deg)
         step(f"STL {name}", t0)
+    t0 = time.perf_counter()
+    files.update(_deformed_files(solution, parts, out_dir))
+    step("deformed state", t0)
     dxf = {}
     for name, part in parts.items():
         t0 = time.perf_counter()
@@ -629,6 +634,15 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
                                        lambda p: p.write_text(json.dumps(report, indent=2), encoding="utf-8"))
     step("CAD report", t0)
     return files
+
+
+def _deformed_files(solution, parts: dict[str, Part], out_dir: Path) -> dict[str, Path]:
+    """``flexspline_deformed.stl`` and ``assembly_deformed.3mf`` (:mod:`hdgear.mesh.deformed_files`), from the
+    triangulations the STLs were written from."""
+    from ..mesh.deformed_files import write_deformed_files
+    from .tessellate import triangulation
+    return write_deformed_files(solution, {k: triangulation(p.shape, k) for k, p in parts.items()},
+                                placements(solution), out_dir)
 
 
 def cad_report(solution, parts: dict[str, Part], triangles: dict[str, int], files: dict[str, Path],
