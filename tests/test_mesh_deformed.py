@@ -167,3 +167,19 @@ def test_the_check_finds_a_fold(case):
     from hdgear.mesh.deformed import DeformedBody, _manifold
     folded = DeformedBody(0.0, trimesh.Trimesh(X, F1, process=False), _manifold(X, F1, "folded"))
     assert check_body(folded, (V1, F1), field).crossing_sections > 0
+
+
+def test_a_ring_flexspline_is_deformed_alike_in_every_section(tmp_path):
+    """``[flexspline] type = "ring"``: one level, no tilt, the same 2D state at both faces; a valid body."""
+    from conftest import COARSE
+    sol = solve(default_design().with_changes(**{**COARSE, "flexspline": {**COARSE["flexspline"], "type": "ring"}}))
+    field = DeformationField(sol)
+    assert len(field.z_levels) == 1
+    V, F = _flexspline_mesh(sol, tmp_path)
+    body = deformed_body((V, F), field, 0.05)
+    V1, F1 = refine_axially(V, F, axial_cuts(sol))
+    assert check_body(body, (V1, F1), field).ok
+    local = Assembly(sol).local_tooth
+    ends = [field(_placed_teeth(field, local, z), 0.05) for z in (0.0, field.coning.width)]
+    assert np.abs(ends[0][:, :2] - ends[1][:, :2]).max() == 0.0
+    assert np.abs(ends[1][:, 2] - field.coning.width).max() == 0.0

@@ -9,8 +9,8 @@
 ==============================  ============================================================
 
 Why 3MF for the assembly: it holds several named bodies in one file with their placements
-and states its unit (millimetre), and FreeCAD, Fusion 360, SolidWorks, PrusaSlicer and Blender
-open it; trimesh writes it without OCC. A deformed STEP would need the flexspline refitted as
+and states its unit (millimetre); CAD and slicer tools (Fusion 360, SolidWorks, PrusaSlicer, Cura)
+open it, and trimesh writes it without OCC. A deformed STEP would need the flexspline refitted as
 B-spline surfaces (its faces are no longer planes or ruled along the axis), which this mesh is not.
 
 Both files are checked before they are written (:func:`hdgear.mesh.deformed.check_body`: a
