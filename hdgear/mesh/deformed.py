@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, fields
-from functools import cached_property
 
 import manifold3d as m3
 import numpy as np
@@ -57,7 +56,7 @@ import trimesh
 
 from ..errors import KernelError
 
-__all__ = ["DeformationField", "DeformedBody", "deformed_body", "refine_axially", "axial_cuts",
+__all__ = ["DeformationField", "DeformedBody", "BodyCheck", "deformed_body", "refine_axially", "axial_cuts",
            "axial_chord_error", "check_body", "LEVELS", "RIM_CUTS", "WALL_CUTS"]
 
 #: z levels of the field along [0, z_p] (Chebyshev–Lobatto nodes, both ends included).
@@ -310,14 +309,12 @@ def refine_axially(vertices: np.ndarray, faces: np.ndarray, cuts) -> tuple[np.nd
         if len(two):
             cr = cross[two]
             lone = np.where(cr[:, 0] & cr[:, 2], 0, np.where(cr[:, 0] & cr[:, 1], 1, 2))
-            rows = np.arange(len(two))
             A = F[two, lone]
             B = F[two, (lone + 1) % 3]
             C = F[two, (lone + 2) % 3]
             p = new_idx[two, lone]                      # on edge lone → lone+1
             q = new_idx[two, (lone + 2) % 3]            # on edge lone+2 → lone
             keep += [np.stack([A, p, q], -1), np.stack([p, B, C], -1), np.stack([p, C, q], -1)]
-            del rows
         one = np.nonzero(nc == 1)[0]
         if len(one):
             k = np.argmax(cross[one], axis=1)           # the crossed edge k → k+1; vertex k+2 is on the plane
