@@ -183,3 +183,19 @@ def test_a_ring_flexspline_is_deformed_alike_in_every_section(tmp_path):
     ends = [field(_placed_teeth(field, local, z), 0.05) for z in (0.0, field.coning.width)]
     assert np.abs(ends[0][:, :2] - ends[1][:, :2]).max() == 0.0
     assert np.abs(ends[1][:, 2] - field.coning.width).max() == 0.0
+
+
+def test_interpolation_between_the_z_levels(solution, field):
+    """The field at any z against the same construction made at that z's own w0: under a nanometre on the
+    face (measured 0.0002 µm), under 10 nm along the cup wall (0.002 µm at most, 2 mm from the diaphragm)."""
+    from hdgear.mesh.deformed import _neutral_kinematics
+    rng = np.random.default_rng(0)
+    r = rng.uniform(field.r_i, field.r_C + 0.6, 5000)
+    a = rng.uniform(-np.pi, np.pi, 5000)
+    xy = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    c = field._classify(xy)
+    for z in (0.4, 2.9, 5.3, 7.2, 12.0, 25.0, 35.0):
+        kin = _neutral_kinematics(solution.design, float(field.coning.w0_coef_at(z)))
+        X = field(np.column_stack([xy, np.full(len(xy), z)]), 0.7, tilt=False)[:, :2]
+        Y, _ = field._level(kin, 0.7, c)
+        assert np.abs(X - Y).max() < (1e-6 if z <= field.coning.width else 1e-5), z
