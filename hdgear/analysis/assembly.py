@@ -1,4 +1,4 @@
-"""The assembled state: every flexspline tooth against the fixed circular spline (ALGORITHM.md §7).
+"""The assembled state: every flexspline tooth against the fixed circular spline (docs/method.md §7).
 
 An :class:`Assembly` pairs the flexspline of one solution with the circular
 spline of the same or of another solution (the ``--against`` case) and builds,

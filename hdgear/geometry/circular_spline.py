@@ -1,4 +1,4 @@
-"""The circular spline's tooth: the outer boundary of the conjugate curves (ALGORITHM.md §6).
+"""The circular spline's tooth: the outer boundary of the conjugate curves (docs/method.md §6).
 
 The tooth-space boundary is the boundary of the region the flexspline tooth
 sweeps in S2. Its smooth parts are envelope branches (curves 1-4); where the

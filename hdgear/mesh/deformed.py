@@ -2,7 +2,7 @@
 
 :class:`DeformationField` maps a point of the undeformed flexspline part (x, y, z in
 part coordinates, mm; z = 0 the open end) to where it sits at wave-generator angle θ.
-In every transverse section it is the 2D method's assembled state (ALGORITHM.md §7,
+In every transverse section it is the 2D method's assembled state (docs/method.md §7,
 :meth:`hdgear.analysis.assembly.Assembly.state`) at that section's own w0 (the coning
 law of :class:`hdgear.geometry.coning.Coning`):
 
