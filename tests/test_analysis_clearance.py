@@ -39,7 +39,9 @@ def test_mirror_symmetry_of_the_two_flanks(setup):
     j = (160 - i) % 160                          # tooth at −φ
     assert np.allclose(st.phi[i], -st.phi[j], atol=1e-12)
     assert np.allclose(c.left[i], c.right[j], atol=2e-6)
-    assert np.allclose(c.play_ccw[i], c.play_cw[j], atol=1e-9, equal_nan=True)
+    # to 1e-8 rad: the second half of the teeth takes the first half's numbers (a half-turn symmetric state,
+    # whose twins agree to 0.14 nm, i.e. 5e-9 rad at the pitch radius)
+    assert np.allclose(c.play_ccw[i], c.play_cw[j], atol=1e-8, equal_nan=True)
 
 
 def test_flank_clearance_matches_an_independent_polygon_distance(setup):

@@ -224,3 +224,25 @@ def test_without_relief_the_rim_is_the_prism_as_before(changes):
     while exp.More():
         assert BRepAdaptor_Surface(TopoDS.Face_s(exp.Current())).GetType() != GeomAbs_BSplineSurface
         exp.Next()
+
+
+def test_the_relieved_step_deformed_clears_the_circular_spline(relieved):
+    """The exported relieved flexspline, re-imported from its STEP, tessellated finely, deformed (each
+    section at its own w0, the teeth leaning) and intersected with the circular spline's own STEP solid:
+    nothing deeper than the two tessellations' chords and the polygons' sag (the relieved sections are
+    clear by their allowance, the design section in contact)."""
+    from hdgear.cad.export import write_step
+    from hdgear.cad.parts import circular_spline_solid
+    from hdgear.cad.tessellate import step_triangulation
+    from hdgear.dimensions import placements
+    from hdgear.mesh.deformed_interference import deformed_interference
+    sol, relief, part, shape, out, triangles = relieved
+    cs_step = write_step(circular_spline_solid(sol), out / "circular_spline.step")
+    linear = 5e-4                                       # the smallest STL chord a design may ask for
+    fs = step_triangulation(out / "flexspline.step", linear, 5.0)
+    cs = step_triangulation(cs_step, linear, 5.0)
+    bound = 2.0 * linear + 2.0 * sol.design.check.interference_tol / 20.0
+    z_cs = placements(sol)["circular_spline"][2]
+    for theta in (0.0, 0.02, 0.05):
+        pieces = deformed_interference(sol, fs, cs, theta, z_cs)
+        assert all(p.depth < bound for p in pieces), [(p.tooth, p.depth, p.z_min, p.z_max) for p in pieces[:3]]

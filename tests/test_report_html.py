@@ -169,8 +169,9 @@ def built(tmp_path_factory):
     check = run_check(sol, angles=2, with_3d=False)
     out = tmp_path_factory.mktemp("html")
     files = dict(export_all(sol, out))
-    stl = {k[:-len(".stl")]: p for k, p in files.items() if k.endswith(".stl")}
-    files.update(write_mesh_formats(stl, placements(sol), out))
+    where = placements(sol)             # the three parts (flexspline_deformed.stl has its own 3MF)
+    stl = {k[:-len(".stl")]: p for k, p in files.items() if k.endswith(".stl") and k[:-len(".stl")] in where}
+    files.update(write_mesh_formats(stl, where, out))
     figures = list(write_figures(sol, check, out))
     for p in figures:
         files[p.name] = p

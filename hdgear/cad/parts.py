@@ -254,7 +254,7 @@ def _relieved_rim(solution, prof: Profile, width: float):
                  "surfaces": [{"label": s.label, "poles_u": int(s.poles.shape[0]), "poles_v": int(s.poles.shape[1]),
                                "degree_u": s.degree_u, "deviation_um": s.deviation * 1e3} for s in surfaces],
                  "max_deviation_um": max(s.deviation for s in surfaces) * 1e3,
-                 "fit_s": t_fit, "faces_s": time.perf_counter() - t0 - t_fit}
+                 "times_s": {"fit": t_fit, "faces": time.perf_counter() - t0 - t_fit}}
 
 
 def _cup_body(shell: ShellBuilder, d, v: dict, rim_top: _ToothedLayer, inner: Prism, r_o: float) -> None:

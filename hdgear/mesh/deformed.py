@@ -426,7 +426,8 @@ class BodyCheck:
 def check_body(body: DeformedBody, undeformed, field: DeformationField, section_z=None) -> BodyCheck:
     """Validity of a deformed body: manifold status, closed and consistently wound, positive volume within
     what inextensibility allows of the undeformed one, no triangle turned over, and no transverse section
-    whose edges cross (a self-intersection of the surface shows in the sections through it).
+    whose edges cross by more than :data:`FOLD_TOL` (a self-intersection of the surface shows in the sections
+    through it).
 
     ``undeformed``: the undeformed mesh (trimesh or arrays), refined the same way (the vertex order must
     match ``body.mesh``). ``section_z``: z of the sections tested (default: at a quarter, half and three quarters
@@ -446,12 +447,34 @@ def check_body(body: DeformedBody, undeformed, field: DeformationField, section_
     if section_z is None:
         lv = np.unique(np.round(V0[:, 2], 6))
         section_z = (lv[:-1, None] + np.array([0.25, 0.5, 0.75])[None] * np.diff(lv)[:, None]).ravel()
-    crossing = sum(not shapely.is_simple(shapely.multilinestrings(shapely.linestrings(seg)))
+    crossing = sum(_fold(seg) > FOLD_TOL
                    for seg in (_section(np.asarray(m.vertices), F0, float(z)) for z in section_z) if len(seg))
     return BodyCheck(status=body.manifold.status().name, watertight=bool(m.is_watertight),
                      winding_consistent=bool(m.is_winding_consistent), genus=int(body.manifold.genus()),
                      volume=body.volume, volume_change=body.volume / vol0 - 1.0,
                      min_normal_dot=float(dots.min()), sections=len(section_z), crossing_sections=crossing)
+
+
+#: mm: a section's edges that cross by less than this are not counted as a fold (the checks' polygons are
+#: good to 0.1 µm; where a sliver triangle at a sharp corner of the relieved rim leans with the tilt, its
+#: section can cross its neighbour's by some 30 nm)
+FOLD_TOL = 1e-4
+
+
+def _fold(seg: np.ndarray) -> float:
+    """How far the crossing edges of a section (n, 2, 2) cross: for each crossing pair the smallest distance
+    of an end point of one to the other; the largest over the pairs (0: nothing crosses)."""
+    import shapely
+    lines = shapely.linestrings(seg)
+    if shapely.is_simple(shapely.multilinestrings(lines)):
+        return 0.0
+    a, b = shapely.STRtree(lines).query(lines, predicate="crosses")
+    if a.size == 0:
+        return float("inf")                     # not simple, but no two edges cross: a repeated edge
+    ends_a, ends_b = shapely.points(seg[a].reshape(-1, 2)), shapely.points(seg[b].reshape(-1, 2))
+    da = shapely.distance(ends_a, np.repeat(lines[b], 2)).reshape(-1, 2).min(axis=1)
+    db = shapely.distance(ends_b, np.repeat(lines[a], 2)).reshape(-1, 2).min(axis=1)
+    return float(np.minimum(da, db).max())
 
 
 def _section(V: np.ndarray, F: np.ndarray, z: float) -> np.ndarray:
