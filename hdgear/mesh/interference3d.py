@@ -72,6 +72,10 @@ __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour
            "time_bound"]
 
 _MARGIN = 1.0  # mm the ring extends past the band at each end
+#: The largest pieces of a coned band's intersection are measured at every slice height in their extent;
+#: the others (a straight cup far from its design section: a hundred teeth at an angle) at its two ends,
+#: where the penetration of a coned cup is deepest (it grows away from the design section)
+FULL_PIECES = 12
 _OUTER_SAMPLES = 720
 
 #: Most vertices a contour handed to manifold3d may have (the paper's ring bore has 29 000).
@@ -295,21 +299,25 @@ class ManifoldCheck:
             return Intersection3D(theta, 0.0, 0.0, [], 0)
         zs = [self.width / 2.0] if levels is None else list(levels)
 
-        def deepest(solid):
-            best = (0.0, zs[0])
-            for z in zs:
+        def deepest(solid, levels):
+            best = (0.0, levels[0])
+            for z in levels:
                 d = 2.0 * _inradius(solid.slice(z), self.tolerance)
                 if d > best[0]:
                     best = (d, z)
             return best
-        depth, _ = deepest(inter)
+        depth, _ = deepest(inter, zs)
         pieces = []
         if depth > self.tolerance:
-            for piece in inter.decompose():
+            parts = sorted(inter.decompose(), key=lambda q: -q.volume())
+            for k, piece in enumerate(parts):
                 _checked(piece, "splitting the intersection into pieces")
-                d, zd = deepest(piece)
+                lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
+                inside = [z for z in zs if lo[2] <= z <= hi[2]] or [0.5 * (lo[2] + hi[2])]
+                if k >= FULL_PIECES and len(inside) > 2:    # beyond the largest few: the ends of its extent
+                    inside = [inside[0], inside[-1]]
+                d, zd = deepest(piece, inside)
                 if d > self.tolerance:
-                    lo, hi = np.asarray(piece.bounding_box()).reshape(2, 3)
                     c = (lo + hi) / 2.0
                     extra = (float(lo[2]), float(hi[2]), float(d), float(zd))
                     pieces.append((float(piece.volume()), float(c[0]), float(c[1])) + extra)
