@@ -351,6 +351,7 @@ def test_an_interrupt_while_waiting_on_the_inbox_is_always_a_keyboard_interrupt(
     ``RuntimeError: release unlocked lock`` that queue.Queue's Python-level wait can raise when the
     signal lands while it re-acquires its lock (seen in the fast suite; 11 of 3,000 here with
     queue.Queue). 3,000 interrupts at staggered times, a thread putting all the while."""
+    import queue
     import threading
     from hdgear.child import Inbox
     old = signal.signal(signal.SIGALRM, signal.default_int_handler)
@@ -368,7 +369,10 @@ def test_an_interrupt_while_waiting_on_the_inbox_is_always_a_keyboard_interrupt(
             signal.setitimer(signal.ITIMER_REAL, 0.0005 + (i % 50) * 0.00003)
             try:
                 while True:
-                    inbox.get(timeout=0.01)
+                    try:
+                        inbox.get(timeout=0.01)
+                    except queue.Empty:          # the feeder starved on a loaded machine: wait on (an
+                        continue                 # Empty escaping here let the timer fire outside the try)
             except KeyboardInterrupt:
                 pass
             except Exception:                    # noqa: BLE001 - what must never happen
