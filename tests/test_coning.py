@@ -178,6 +178,54 @@ def test_the_relief_clears_every_section_by_its_allowance(coarse_relief):
     assert all(b > a for a, b in zip(depths, depths[1:]))
 
 
+def test_the_relief_depth_is_the_swept_depth_plus_the_allowance(straight_cup):
+    """At the inner end of the default cup, independently of the relief's own distance field: the circular
+    spline's ring (its outline polygon) placed in the unrelieved tooth's frame at every tooth and every one
+    of 32 angles of a mesh period, each overlap with the tooth and their union by shapely. The relief's
+    thickness is the union's depth plus the allowance; one angle's overlap (what coning = "none" reports)
+    is thinner than the union by what the tooth's path through the mesh adds."""
+    sol, straight = straight_cup
+    relieved = solve(default_design())
+    R = relief_of(relieved)
+    far = R.sections[-1]
+    sec = section_solution(relieved, R.coning, far.z)
+    zc = sol.design.gear.z_circ
+    pitch = 2 * np.pi / zc
+    ring_r = sol.design.derived.r_ded_circ * 1.1
+    ring = shapely.Polygon(ring_r * np.c_[np.cos(np.linspace(0, 2 * np.pi, 1440)),
+                                          np.sin(np.linspace(0, 2 * np.pi, 1440))],
+                           [sol.circular_spline_outline(400.0).polygon(0.002)[::-1]])
+    wedge = lambda k: shapely.Polygon([(0, 0)] + [(2 * ring_r * np.cos(a), 2 * ring_r * np.sin(a))  # noqa: E731
+                                                  for a in (k + np.linspace(-1.5, 1.5, 7)) * pitch])
+    sectors = {}                                   # the ring around each space, cut once
+    B = R.base
+    bottom = B[:, 1].min() - 0.2
+    tooth = shapely.Polygon(np.r_[B, [[B[-1, 0], bottom], [B[0, 0], bottom]]])
+    pieces, single = [], 0.0
+    for theta in np.arange(32) * pitch / 32:
+        O, n, phi = sec.tooth_frames(float(theta))
+        tip = np.linalg.norm(O + B[:, 1].max() * n, axis=1)
+        for o, nn in zip(O[(tip > tip.max() - 0.5) & (np.abs(phi) < np.pi / 2)],
+                         n[(tip > tip.max() - 0.5) & (np.abs(phi) < np.pi / 2)]):
+            k = int(np.rint(np.arctan2(o[1], o[0]) / pitch)) % zc
+            if k not in sectors:
+                sectors[k] = shapely.intersection(ring, wedge(k))
+            t = np.array([-nn[1], nn[0]])
+            local = shapely.transform(sectors[k], lambda G: np.c_[(G - o) @ t, (G - o) @ nn])
+            overlap = shapely.intersection(local, tooth)
+            if overlap.area > 1e-12:
+                pieces.append(overlap)
+                single = max([single] + [2 * shapely.length(shapely.maximum_inscribed_circle(g, 1e-6))
+                                         for g in shapely.get_parts(overlap) if g.area > 0])
+    union = shapely.union_all(pieces)
+    swept = max(2 * shapely.length(shapely.maximum_inscribed_circle(g, 1e-6))
+                for g in shapely.get_parts(union) if g.area > 0)
+    assert far.depth == pytest.approx(swept + far.allowance, abs=1e-4)          # 0.03 µm measured
+    assert single == pytest.approx(straight.sections[-1].max_penetration, abs=1e-3)
+    assert single < swept < single + 0.002                                        # 0.76 µm measured
+    assert far.depth < -far.unrelieved_clearance + far.allowance + 0.005
+
+
 def test_between_sections_the_relief_follows_its_neighbours(coarse_relief):
     sol, R = coarse_relief
     P, (depth, allowance) = R.tooth_at(2.625)
@@ -231,7 +279,7 @@ def test_only_the_3d_check_sees_a_relief_that_undercuts_between_sections(monkeyp
             if sec.z == z:
                 return sec.points, (sec.depth, sec.allowance)
         P = PchipInterpolator(self.zs, np.stack([s.points for s in self.sections]), axis=0)(z)
-        return P, (float(RL._distance_to_polyline(self.base, P).max()), self.allowance(z))
+        return P, (RL.removed_thickness(self.base, P), self.allowance(z))
 
     monkeypatch.setattr(RL.Relief, "tooth_at", pchip_tooth_at)
     sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"relief_clearance": 0.0}))

@@ -44,7 +44,7 @@ from ..geometry.tooth import tooth_form
 from ..solution import Solution
 from .assembly import Assembly, densify_arc, mesh_period
 
-__all__ = ["RelievedSection", "Relief", "relief_of"]
+__all__ = ["RelievedSection", "Relief", "relief_of", "removed_thickness"]
 
 #: Rounds of normal offset and re-evaluation; the residual is under a nanometre after two or three.
 MAX_ROUNDS = 8
@@ -101,12 +101,14 @@ class RelievedSection:
 
     @property
     def depth(self) -> float:
-        """The relief's thickness: the farthest any point of the unrelieved boundary lies from the relieved
-        one, mm (the removed material's thickness; the normal offset :attr:`relief` can be larger where
-        the swept region meets the flank obliquely)."""
+        """The relief's thickness, mm: the diameter of the largest circle inside the removed material
+        (between the unrelieved and the relieved boundary), the measure the 2D and 3D checks give an
+        overlap's depth, so that the relief compares like with like with a ``coning = "none"``
+        penetration. The normal offset :attr:`relief` can be larger where the swept region meets the
+        flank obliquely."""
         if not self.relief.any():
             return 0.0
-        return float(_distance_to_polyline(self.base, self.points).max())
+        return removed_thickness(self.base, self.points)
 
     @property
     def relieved_span(self) -> tuple[int, int] | None:
@@ -244,8 +246,7 @@ class Relief:
         k = int(np.searchsorted(self.zs, z)) - 1
         u = (z - self.zs[k]) / (self.zs[k + 1] - self.zs[k])
         P = (1.0 - u) * self.sections[k].points + u * self.sections[k + 1].points
-        depth = float(_distance_to_polyline(self.base, P).max())
-        return P, (depth if depth > 1e-9 else 0.0, self.allowance(z))
+        return P, (removed_thickness(self.base, P), self.allowance(z))
 
     def section(self, z: float) -> RelievedSection:
         """The relieved tooth at ``z``.
@@ -424,9 +425,15 @@ def relief_of(solution: Solution) -> Relief | None:
     return solution.shared("relief", lambda: Relief(solution))
 
 
-def _distance_to_polyline(P: np.ndarray, L: np.ndarray) -> np.ndarray:
-    """Distance of each point to the open polyline ``L`` (both (n, 2))."""
-    a, d = L[:-1], np.diff(L, axis=0)
-    v = P[:, None, :] - a[None]
-    u = np.clip(np.einsum("pki,ki->pk", v, d) / np.einsum("ki,ki->k", d, d), 0.0, 1.0)
-    return np.linalg.norm(v - u[..., None] * d[None], axis=2).min(axis=1)
+def removed_thickness(base: np.ndarray, relieved: np.ndarray) -> float:
+    """The thickness of the material between a tooth boundary ``base`` and its relieved form (both
+    (K, 2), point for point, sharing the root corners), mm: the diameter of the largest circle inside
+    any piece of the region between them, to 1 nm (0 where they coincide)."""
+    import shapely
+    if np.abs(relieved - base).max() <= 1e-9:
+        return 0.0
+    region = shapely.make_valid(shapely.Polygon(np.r_[base, relieved[::-1]]))
+    parts = [g for g in shapely.get_parts(shapely.get_parts(region)) if g.geom_type == "Polygon" and g.area > 0.0]
+    return float(max((2.0 * shapely.length(shapely.maximum_inscribed_circle(g, 1e-6)) for g in parts),
+                     default=0.0))
+
