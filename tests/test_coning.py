@@ -292,3 +292,65 @@ def test_only_the_3d_check_sees_a_relief_that_undercuts_between_sections(monkeyp
         # between two relief sections, away from both
         assert all(abs(p["deepest_at_z_mm"] - z) > 0.1 for z in relief_z), p
     assert "INTERFERENCE" in r.summary()
+
+
+def test_the_3d_check_cuts_a_coned_band_to_the_teeth_that_reach_the_ring():
+    """The coned band cut to the teeth that can reach the circular spline intersects the ring as the
+    whole band does: the same volume, depth and pieces, on a straight coarse cup that interferes; both
+    lobes, and one lobe counted twice (as for a state symmetric under a half turn: this one is, to the
+    7 nm of its rotation relation). Every tooth left out lies inside the ring's tip circle in every
+    section, or its twin is checked."""
+    from hdgear.analysis.assembly import Assembly, mesh_period
+    from hdgear.analysis.check import SAG_PER_TOLERANCE, coned_sections
+    from hdgear.mesh.interference3d import ManifoldCheck
+
+    sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"coning": "none"},
+                                                                      check={"sections": 3}))
+    tol = sol.design.check.interference_tol
+    asm = Assembly(sol, sag=tol / SAG_PER_TOLERANCE)
+    theta = 0.45 * mesh_period(asm.z_circ)
+    (outline,), (wall,) = coned_sections(sol, asm, [theta])
+    check = ManifoldCheck(asm.cs_outline, asm.r_ded + 2.0 * sol.design.gear.module, 7.0, tol)
+    whole = check.intersect(theta, outline, wall)
+    assert whole.depth > 0.02
+    N = outline.shape[1]
+    key = lambda p: (round(p[1], 2), round(p[2], 2), round(p[5] * 1e3, 1))   # noqa: E731
+    for sym, runs in ((False, 2), (True, 1)):
+        windows, copies = check.reach_windows(outline, wall, asm.z_flex, sym)
+        assert len(windows) == runs and copies == (2.0 if sym else 1.0)
+        kept = np.concatenate([o for o, _ in windows])
+        assert len(kept) < N * (1.0 if runs == 2 else 0.5)
+        left_out = np.setdiff1d(np.arange(N), kept)
+        reach = np.hypot(outline[:, left_out, 0], outline[:, left_out, 1]).max(axis=0) > check.r_tip - tol
+        assert np.isin((left_out[reach] + N // 2) % N, kept).all() if sym else not reach.any()
+        cut = check.intersect(theta, outline, wall, sym, asm.z_flex)
+        assert cut.depth == pytest.approx(whole.depth, abs=1e-6)
+        assert cut.volume == pytest.approx(whole.volume, rel=1e-4)
+        assert sorted(map(key, cut.pieces)) == sorted(map(key, whole.pieces))
+
+
+def test_a_relieved_tooth_out_of_mesh_gets_a_bound_and_every_tooth_in_mesh_its_exact_clearance(coarse_relief):
+    """The section check measures only the relieved tooth's vertices within mesh_gap of the circular
+    spline's tip circle: a tooth out of mesh gets a lower bound above mesh_gap, every other tooth the
+    clearance all its vertices give."""
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.clearance import ClearanceEngine
+
+    sol, R = coarse_relief
+    z = float(R.zs[-1])
+    asm = Assembly(section_solution(sol, R.coning, z), sol, sag=R.sag, tooth_polygon=R.tooth_at(z)[0],
+                   tip_span=R.tip_span)
+    engine = ClearanceEngine(asm, 0.01)
+    state = asm.state(0.3 * 2 * np.pi / sol.design.gear.z_circ)
+    c = engine._evaluate(state)
+    alpha = state.space * asm.pitch_circ
+    ca, sa = np.cos(alpha)[:, None], np.sin(alpha)[:, None]
+    T = state.teeth
+    P = np.stack([ca * T[..., 0] + sa * T[..., 1], -sa * T[..., 0] + ca * T[..., 1]], -1)
+    exact = engine.signed_distance_to_cs(P.reshape(-1, 2)).reshape(P.shape[:2])
+    a, b = asm.tip_span
+    for got, want in ((c.left, exact[:, :a + 1].min(axis=1)), (c.right, exact[:, b:].min(axis=1))):
+        in_mesh = want < engine.mesh_gap
+        assert in_mesh.sum() >= 4 and (~in_mesh).sum() >= 4
+        assert np.array_equal(got[in_mesh], want[in_mesh])
+        assert np.all(got[~in_mesh] >= engine.mesh_gap) and np.all(got[~in_mesh] <= want[~in_mesh] + 1e-12)

@@ -217,7 +217,11 @@ class Assembly:
     # -------------------------------------------------------------- circular spline
     @cached_property
     def cs_per_mm(self) -> float:
-        """Flank samples per mm for the circular spline's polygon, raised until the sag holds."""
+        """Flank samples per mm for the circular spline's polygon, raised until the sag holds (found once
+        per circular spline and sag: every section of a cup meets the same one)."""
+        return self.cs.shared(("cs_per_mm", float(self.sag)), self._cs_per_mm)
+
+    def _cs_per_mm(self) -> float:
         dense = self.cs.flank.polyline(20000.0)
         per_mm = 25.0
         while True:

@@ -404,7 +404,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
                 if coned is None:
                     pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
                 else:
-                    pool.submit(state.theta, coned[0][k], coned[1][k], False)
+                    pool.submit(state.theta, coned[0][k], coned[1][k], half_turn_symmetric(state), asm.z_flex)
             pool.start()
             times["3D sections"] = time.perf_counter() - t
         for k, state in enumerate(states):

@@ -254,10 +254,22 @@ class ClearanceEngine:
 
     def _polygon_tooth(self, rot, local):
         """Flank and tip clearances of a relieved tooth: its polygon's vertices → the circular spline
-        (a relieved flank is no chain of arcs; its vertices lie on it, every chord within the sag)."""
+        (a relieved flank is no chain of arcs; its vertices lie on it, every chord within the sag).
+        A tooth out of mesh gets a lower bound above ``mesh_gap`` (see below)."""
         z, k, _ = local.shape
         a, b = self.asm.tip_span
-        dt = self.signed_distance_to_cs(rot(local).reshape(-1, 2)).reshape(z, k)
+        P = rot(local).reshape(-1, 2)
+        # the circular spline has no material inside its tip circle: a vertex more than mesh_gap inside
+        # it is at least that far from it, which is all a tooth out of mesh needs (its clearance is then
+        # a lower bound above mesh_gap); the vertices near the ring, a quarter or so, are measured. If
+        # nothing came within mesh_gap, every vertex is measured, so the smallest clearance is exact.
+        below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag     # its chords dip by the sag
+        near = below < self.mesh_gap
+        dt = below.copy()
+        dt[near] = self.signed_distance_to_cs(P[near])
+        if not (dt < self.mesh_gap).any():
+            dt = self.signed_distance_to_cs(P)
+        dt = dt.reshape(z, k)
         return dt[:, :a + 1].min(axis=1), dt[:, b:].min(axis=1), dt[:, a + 1:b].min(axis=1, initial=np.inf)
 
     def _arc_tooth(self, rot, local, O, n, t):

@@ -352,6 +352,8 @@ class _Swept:
         from .clearance import ClearanceEngine
         asm = Assembly(sol_z, relief.solution, sag=relief.sag)
         self.engine = ClearanceEngine(asm, relief.mesh_gap)
+        #: Distances beyond this (mm) are lower bounds (:meth:`_at`).
+        self.bound = max(REACH_MARGIN, 4.0 * float(relief.solution.design.relief_clearance))
         Os, ns, phis = [], [], []
         r_reach = asm.r_add - REACH_MARGIN
         h_tip = float(base[:, 1].max())
@@ -370,9 +372,17 @@ class _Swept:
         self.n = np.concatenate(ns)[order]
 
     def _at(self, O, n, P) -> np.ndarray:
+        """Signed distance of the tooth points P at the placements (O, n). The circular spline has no
+        material inside its tip circle, so a point more than :attr:`bound` inside it gets its depth
+        there, a lower bound on its distance; the relief and its clearances need exact values only
+        below the allowance, far under the bound."""
         t = np.stack([-n[..., 1], n[..., 0]], -1)
-        G = O + P[..., 0, None] * t + P[..., 1, None] * n
-        return self.engine.signed_distance_to_cs(G.reshape(-1, 2)).reshape(G.shape[:-1])
+        G = (O + P[..., 0, None] * t + P[..., 1, None] * n).reshape(-1, 2)
+        below = self.engine.asm.r_add - np.hypot(G[:, 0], G[:, 1]) - self.engine.asm.sag   # chords dip by the sag
+        near = below < self.bound
+        out = below.copy()
+        out[near] = self.engine.signed_distance_to_cs(G[near])
+        return out.reshape(np.broadcast_shapes(O.shape, P.shape)[:-1])
 
     def all(self, P: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
         """Signed distance of every point at every placement (or at placements ``k``), (placements, points)."""

@@ -190,6 +190,7 @@ class ManifoldCheck:
         ring = section.extrude(self.width + 2.0 * _MARGIN).translate((0.0, 0.0, -_MARGIN))
         self.ring = _checked(ring, "extruding the circular-spline ring")
         self.ring_area = section.area()
+        self.r_tip = float(np.hypot(bore[:, 0], bore[:, 1]).min())   # no ring material inside it
         self._ring_half = None
 
     @property
@@ -256,19 +257,114 @@ class ManifoldCheck:
         mesh = m3.Mesh64(np.ascontiguousarray(verts), np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
         return _checked(m3.Manifold(mesh), "building the coned flexspline band")
 
+    def reach_windows(self, outlines: np.ndarray, walls: np.ndarray, teeth: int,
+                      symmetric: bool) -> tuple[list[tuple[np.ndarray, np.ndarray]], float] | None:
+        """The parts of a coned band that can meet the ring: ([(outline indices, wall indices)], copies),
+        or None for the whole band.
+
+        The ring has no material inside its tip circle, the smallest radius of its bore. A tooth whose
+        points all lie inside that circle, less the tolerance, in every section cannot touch it, and
+        neither can its chords, the ruled quads between sections or the rim below it (a disc is
+        convex). The teeth that reach it form runs around the major axis; each run, padded by one tooth
+        on either side, becomes a C-shaped section (its outline points, then the inner wall beneath
+        them, back), closed by a radial edge through the padding tooth's land at each end, out of
+        reach. ``symmetric`` (a state unchanged by a half turn): of two runs half a turn apart one is
+        kept and counted twice.
+        """
+        L, N, _ = outlines.shape
+        if teeth < 4 or N % teeth:
+            return None
+        per = N // teeth
+        r = np.hypot(outlines[..., 0], outlines[..., 1]).reshape(L, teeth, per).max(axis=(0, 2))
+        reach = r > self.r_tip - self.tolerance
+        padded = reach | np.roll(reach, 1) | np.roll(reach, -1)
+        if padded.all() or not padded.any():
+            return None if padded.all() else ([], 1.0)
+        start = int(np.nonzero(~padded)[0][0])             # runs, followed from a tooth out of reach
+        runs, cur = [], []
+        for k in range(1, teeth + 1):
+            i = (start + k) % teeth
+            if padded[i]:
+                cur.append(i)
+            elif cur:
+                runs.append(cur)
+                cur = []
+        copies = 1.0
+        if symmetric and teeth % 2 == 0:
+            keys = [frozenset(run) for run in runs]
+            twins = [frozenset((i + teeth // 2) % teeth for i in run) for run in runs]
+            if all(t in keys and t != k for k, t in zip(keys, twins)):
+                kept, seen = [], set()
+                for run, k, t in zip(runs, keys, twins):
+                    if t not in seen:
+                        kept.append(run)
+                        seen.add(k)
+                runs, copies = kept, 2.0
+        wall_angle = np.arctan2(walls[0, :, 1], walls[0, :, 0])
+        out = []
+        for run in runs:
+            o = (np.asarray(run)[:, None] * per + np.arange(per)[None]).ravel()
+            first, last = outlines[0, o[0], :2], outlines[0, o[-1], :2]
+            a0 = np.arctan2(first[1], first[0])
+            span = (np.arctan2(last[1], last[0]) - a0) % (2.0 * np.pi)
+            rel = (wall_angle - a0) % (2.0 * np.pi)
+            w = np.nonzero((rel > 1e-9) & (rel < span - 1e-9))[0]
+            if w.size < 2:
+                return None
+            out.append((o, w[np.argsort(rel[w])]))
+        return out, copies
+
+    def windowed_band(self, outlines: np.ndarray, walls: np.ndarray, windows) -> m3.Manifold:
+        """The C-shaped pieces of a coned band (:meth:`reach_windows`), each joined section to section
+        by ruled quads and capped at both ends, as one manifold."""
+        verts, tris, base = [], [], 0
+        L = outlines.shape[0]
+        for o, w in windows:
+            C = np.concatenate([outlines[:, o], walls[:, w[::-1]]], axis=1)          # (L, S, 3), ccw
+            S = C.shape[1]
+            for k in range(L):
+                clean = clean_contour(C[k, :, :2], f"the flexspline's coned band at z = {C[k, 0, 2]:.4g} mm")
+                if len(clean) != S:
+                    raise KernelError(f"manifold3d: the flexspline's coned band at z = {C[k, 0, 2]:.4g} mm "
+                                      "repeats a point; report the design")
+            i = np.arange(S)
+            j = (i + 1) % S
+            for k in range(L - 1):
+                a, b = base + k * S, base + (k + 1) * S
+                tris.append(np.stack([a + i, a + j, b + j], -1))
+                tris.append(np.stack([a + i, b + j, b + i], -1))
+            cap = np.asarray(m3.triangulate([np.ascontiguousarray(C[0, :, :2])]), dtype=np.int64)
+            tris.append(base + cap[:, ::-1])
+            tris.append(base + cap + (L - 1) * S)
+            verts.append(C.reshape(-1, 3))
+            base += L * S
+        mesh = m3.Mesh64(np.ascontiguousarray(np.concatenate(verts)),
+                         np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
+        return _checked(m3.Manifold(mesh), "building the coned flexspline band's reach")
+
     def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray,
-                  symmetric: bool = False) -> Intersection3D:
+                  symmetric: bool = False, teeth: int = 0) -> Intersection3D:
         """Intersect the band of this state with the ring.
 
         ``symmetric``: the state is unchanged by a half turn (both tooth numbers even, as with a
         two-lobe wave generator), so the half x ≥ 0 is intersected and the volume doubled. The cut
         runs within a mesh period of the minor axis, where teeth are out of mesh; if a piece of the
         intersection reaches the cut anyway, the whole ring is intersected instead.
+
+        A coned band (``outline`` (L, N, 3), sections of a cup) with ``teeth`` (the flexspline's tooth
+        count, each tooth N/teeth points) is cut to the teeth that can reach the ring
+        (:meth:`reach_windows`); ``teeth=0`` intersects it whole.
         """
         if np.ndim(outline) == 3:                  # sections of a coned cup (layered_band)
-            band = self.layered_band(outline, inner_wall)
+            outline, inner_wall = np.asarray(outline, float), np.asarray(inner_wall, float)
+            levels = _levels(outline[..., 2])
+            cut = self.reach_windows(outline, inner_wall, int(teeth), bool(symmetric)) if teeth else None
+            if cut is not None and not cut[0]:
+                return Intersection3D(theta, 0.0, 0.0, [], 0)
+            band = self.layered_band(outline, inner_wall) if cut is None else self.windowed_band(
+                outline, inner_wall, cut[0])
             inter = _checked(self.ring ^ band, "intersecting the coned band with the ring")
-            return self._measure(theta, inter, 1.0, levels=_levels(np.asarray(outline)[..., 2]))
+            return self._measure(theta, inter, 1.0 if cut is None else cut[1], levels=levels)
         if symmetric:
             half = self._intersect_half(theta, outline, inner_wall)
             if half is not None:
@@ -419,8 +515,9 @@ class IntersectionPool:
         self._inbox = None
         self._started_at: float | None = None
 
-    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False) -> None:
-        self._jobs.append((float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric)))
+    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False,
+               teeth: int = 0) -> None:
+        self._jobs.append((float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric), int(teeth)))
 
     @property
     def pids(self) -> list[int]:

@@ -2,7 +2,7 @@
 
 Command line (after :data:`hdgear.child.BOOTSTRAP`, which keeps the current directory off ``sys.path``):
 ``PARENT_PID LABEL``. Reads one pickle from stdin, ``{"ring": (bore, r_outer, width, tolerance),
-"jobs": [(index, (theta, outline, wall, symmetric)), ...]}``, builds the ring, and writes to
+"jobs": [(index, (theta, outline, wall, symmetric, teeth)), ...]}``, builds the ring, and writes to
 the stdout it was given one frame per event, each an 8-byte little-endian length and a pickle:
 
 * ``("ready", seconds)`` once the ring is built;
