@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
-from ..errors import KernelError
 from .deformed import DeformationField, deformed_body
+from .interference3d import _checked as _ok
+from .interference3d import inradius as _inradius
 
 __all__ = ["InterferencePiece", "deformed_interference", "END_CLEARANCE"]
 
@@ -102,30 +103,8 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     return sorted(out, key=lambda p: -p.depth)
 
 
-def _inradius(section: m3.CrossSection, tolerance: float) -> float:
-    """Largest r for which eroding ``section`` by r leaves area (bisection to 0.1 % or tolerance/1000), at most
-    half the section's smaller bounding-box side."""
-    if section.is_empty() or section.area() <= 0.0:
-        return 0.0
-    x0, y0, x1, y1 = section.bounds()
-    lo, hi = 0.0, 0.5 * min(x1 - x0, y1 - y0) * (1.0 + 1e-9)
-    while hi - lo > max(1e-3 * hi, tolerance * 1e-3):
-        mid = 0.5 * (lo + hi)
-        if section.offset(-mid, m3.JoinType.Round).area() > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
 def _arrays(mesh):
     if hasattr(mesh, "vertices"):
         return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     V, F = mesh
     return np.asarray(V, float), np.asarray(F, np.int64)
-
-
-def _ok(solid: m3.Manifold, what: str) -> m3.Manifold:
-    if solid.status() != m3.Error.NoError:
-        raise KernelError(f"manifold3d: {what} failed with status {solid.status().name}")
-    return solid

@@ -398,7 +398,7 @@ class ManifoldCheck:
         def deepest(solid, levels):
             best = (0.0, levels[0])
             for z in levels:
-                d = 2.0 * _inradius(solid.slice(z), self.tolerance)
+                d = 2.0 * inradius(solid.slice(z), self.tolerance)
                 if d > best[0]:
                     best = (d, z)
             return best
@@ -432,7 +432,7 @@ def _levels(z: np.ndarray) -> list[float]:
     return sorted(set(inner.tolist()) | set(((mid[1:] + mid[:-1]) / 2.0).tolist()))
 
 
-def _inradius(section: m3.CrossSection, tolerance: float) -> float:
+def inradius(section: m3.CrossSection, tolerance: float) -> float:
     """Largest r for which eroding ``section`` by r leaves area (bisection to 0.1 % or tolerance/1000)."""
     if section.is_empty() or section.area() <= 0.0:
         return 0.0
