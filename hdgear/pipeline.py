@@ -123,12 +123,13 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
     progress.start("solve conjugate tooth")
     sol = solve(design)
     progress.done(f"{sum(b.s.size for b in sol.domain.branches)} envelope roots")
-    _relief_before_solids(sol, progress)
-
     with contextlib.ExitStack() as stack:
-        if cad_process:                     # the solids are made while this process checks and draws
-            from .cad.worker import CadJob
-            cad = stack.enter_context(CadJob(sol, tmp))
+        if cad_process:                     # the solids are made while this process checks and draws;
+            from .cad.worker import CadJob  # the child imports OCP while this one solves the relief
+            cad = stack.enter_context(CadJob(None, tmp))
+        _relief_before_solids(sol, progress)
+        if cad_process:
+            cad.send(sol)
         return _after_solve(design, sol, tmp, angles, with_3d, progress, cad if cad_process else None)
 
 

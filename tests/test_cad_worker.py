@@ -54,6 +54,26 @@ def test_the_child_writes_the_files_export_all_writes(tmp_path):
     assert job.proc.returncode == 0
 
 
+def test_a_child_started_before_its_solution_imports_then_waits_for_it(tmp_path):
+    """The build starts the solids process before the coning relief is solved: the child imports OCP and
+    waits on its stdin; it writes nothing until it is sent the solution, and a result asked for before
+    that is refused rather than waited for."""
+    sol = solve(default_design().with_changes(**COARSE))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with CadJob(None, blocker / "out") as job:
+        with pytest.raises(RuntimeError, match="never given its solution"):
+            job.result()
+        time.sleep(1.0)
+        assert job.proc.poll() is None and job.status() == "starting"     # alive, waiting
+        assert not (blocker / "out").exists()
+        job.send(sol)
+        with pytest.raises(RuntimeError, match="already has"):
+            job.send(sol)
+        with pytest.raises(OutputError, match="cannot create"):
+            job.result()
+
+
 def test_a_write_failure_in_the_child_is_the_same_output_error(tmp_path):
     """OutputError (exit 5) crosses the process boundary as itself, not as a kernel failure (exit 4)."""
     sol = solve(default_design().with_changes(**COARSE))

@@ -49,8 +49,7 @@ class CadJob:
     """
 
     def __init__(self, solution, out_dir: Path):
-        payload = pickle.dumps({"solution": solution, "out_dir": str(out_dir)},
-                               protocol=pickle.HIGHEST_PROTOCOL)
+        self.out_dir = out_dir
         self._inbox = Inbox()
         self._held: list = []             # frames status() took in that result() must still see, in order
         self._last = None                 # the child's latest progress record (stage, done, total)
@@ -58,10 +57,24 @@ class CadJob:
         self._stderr: list[bytes] = []
         self.proc = subprocess.Popen(child_command("hdgear.cad.worker", os.getpid()), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        self._threads = [threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put), daemon=True),
-                         threading.Thread(target=self._drain, daemon=True)]
-        for t in self._threads:
-            t.start()
+        self._threads = [threading.Thread(target=self._drain, daemon=True)]
+        self._threads[0].start()
+        self._sent = False
+        if solution is not None:
+            self.send(solution)
+
+    def send(self, solution) -> None:
+        """Hand the child its solution. A job made with ``solution=None`` starts the child at once, which
+        imports OCP (seconds) while this process finishes what the solids need (the build: the coning
+        relief), and waits for this."""
+        if self._sent:
+            raise RuntimeError("the solids process already has its solution")
+        payload = pickle.dumps({"solution": solution, "out_dir": str(self.out_dir)},
+                               protocol=pickle.HIGHEST_PROTOCOL)
+        t = threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put), daemon=True)
+        self._threads.append(t)
+        self._sent = True
+        t.start()
 
     # threads: feed the job and read frames (hdgear.child.pump); keep the child's stderr (shown with -v,
     # and on a crash)
@@ -103,6 +116,8 @@ class CadJob:
     def result(self, progress=None) -> dict[str, Path]:
         """Wait for the files (name → path), passing progress and log records on as they come."""
         from ..progress import logger
+        if not self._sent:
+            raise RuntimeError("the solids process was never given its solution (CadJob.send)")
         if progress is not None and self._last is not None:
             progress(*self._last)
         while True:
@@ -174,8 +189,8 @@ def main(argv: list[str]) -> int:
     log.setLevel(logging.DEBUG)
     log.propagate = False
     try:
+        from .export import export_all       # OCP's import, while the build's process may still be solving
         job = pickle.load(sys.stdin.buffer)
-        from .export import export_all
         files = export_all(job["solution"], Path(job["out_dir"]),
                            progress=lambda stage, done, total: send(("progress", stage, done, total)))
         send(("done", {name: str(p) for name, p in files.items()}))
