@@ -15,6 +15,7 @@ or interrupted build leaves the output folder as it was.
 from __future__ import annotations
 
 import contextlib
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,10 +44,12 @@ class BuildResult:
     check: object                       # hdgear.analysis.check.CheckResult
     times: dict[str, float] = field(default_factory=dict)
     kept: list[str] = field(default_factory=list)   # foreign entries a --force build left alone
+    parts_check: dict | None = None     # cad_report.json's "parts_check" (hdgear.mesh.parts_check), or None
 
     @property
     def interference(self) -> bool:
-        return bool(self.check.interference)
+        """The check's verdict, or the parts' own tessellations interfering in 3D."""
+        return bool(self.check.interference) or bool(self.parts_check and self.parts_check["interference"])
 
     @property
     def exit_code(self) -> int:
@@ -104,7 +107,7 @@ def build(design: Design, out_dir: str | Path | None = None, *, angles: int | No
     times = dict(progress.times)
     times["total"] = time.perf_counter() - t_all
     return BuildResult(design=design, out_dir=out_dir, files=files, check=result.check, times=times,
-                       kept=list(plan.foreign))
+                       kept=list(plan.foreign), parts_check=result.parts_check)
 
 
 def draft_design(design: Design) -> Design:
@@ -129,8 +132,15 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
             cad = stack.enter_context(CadJob(None, tmp))
         _relief_before_solids(sol, progress)
         if cad_process:
-            cad.send(sol)
+            cad.send(sol, check_angles=_parts_angles(design, angles, with_3d))
         return _after_solve(design, sol, tmp, angles, with_3d, progress, cad if cad_process else None)
+
+
+def _parts_angles(design: Design, angles, with_3d) -> int | None:
+    """The angles at which the solids process intersects the parts themselves: the check's (None: no 3D)."""
+    if not with_3d:
+        return None
+    return int(design.check.angles if angles is None else angles)
 
 
 def _relief_before_solids(sol, progress: Progress) -> None:
@@ -181,12 +191,15 @@ def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Prog
         files = cad.result(progress)
     else:
         from .cad.export import export_all
-        files = dict(export_all(sol, tmp, progress=progress))
+        files = dict(export_all(sol, tmp, progress=progress,
+                                check_angles=_parts_angles(design, angles, with_3d)))
+    parts = json.loads(files["cad_report.json"].read_text(encoding="utf-8")).get("parts_check")
     where = placements(sol)
     # 3MF and GLB from the three parts' STLs (flexspline_deformed.stl has its own assembly_deformed.3mf)
     stl = {key[:-len(".stl")]: path for key, path in files.items() if key.endswith(".stl") and key[:-len(".stl")] in where}
     files.update(write_mesh_formats(stl, where, tmp))
-    progress.done(f"{len(files)} files")
+    verdict = "" if parts is None else "; the parts in 3D: " + ("INTERFERENCE" if parts["interference"] else "clear")
+    progress.done(f"{len(files)} files{verdict}")
     for p in figures:
         files[p.name] = p
 
@@ -201,7 +214,7 @@ def _after_solve(design: Design, sol, tmp: Path, angles, with_3d, progress: Prog
     for p in write_report(sol, check, tmp, files=dict(files), figures=figures, inspection=inspection):
         files[p.name] = p
     progress.done()
-    return BuildResult(design=design, out_dir=tmp, files=files, check=check)
+    return BuildResult(design=design, out_dir=tmp, files=files, check=check, parts_check=parts)
 
 
 def _inspection(sol, path: Path):

@@ -43,6 +43,7 @@ def test_default_build_exits_zero_and_prints_a_summary(default_build):
     for word in ("teeth in mesh", "min clearance", "interference", "files:"):
         assert word in out.stdout
     assert "none" in out.stdout.split("interference", 1)[1].splitlines()[0]
+    assert "clear" in out.stdout.split("parts in 3D", 1)[1].splitlines()[0]
 
 
 @e2e
@@ -83,6 +84,9 @@ def test_report_and_resolved_design(default_build):
     assert report["check"]["interference"] is False if "check" in report else report["interference"] is False
     md = (folder / "report.md").read_text()
     assert "paper" in md.lower() and ".png" in md
+    parts = json.loads((folder / "cad_report.json").read_text())["parts_check"]
+    assert parts["angles"] == 32 and parts["interference"] is False      # the exported parts, deformed
+    assert len(parts["deepest_by_angle_mm"]) == 32 and parts["max_depth_mm"] < parts["gate_mm"]
     d = load_design(folder / "design.toml")
     assert d.derived == default_design().derived
 

@@ -554,7 +554,7 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
 
 
 # ---------------------------------------------------------------------- all files
-def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, Path]:
+def export_all(solution, out_dir: Path, progress: Progress = None, check_angles: int | None = None) -> dict[str, Path]:
     """Build the three parts and write every file into ``out_dir``; returns name → path.
 
     Also writes ``cad_report.json`` (returned as ``"cad_report.json"``) with what
@@ -568,6 +568,10 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
         Existing folder (created if missing).
     progress : callable, optional
         ``progress(stage, done, total)`` after each part and each file.
+    check_angles : int, optional
+        Also intersect the parts' own tessellations, the flexspline deformed, at this many
+        wave-generator angles (:mod:`hdgear.mesh.parts_check`); the result goes into
+        ``cad_report.json`` as ``"parts_check"``. None skips it (``--no-3d``).
 
     Raises
     ------
@@ -582,7 +586,7 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
     except OSError as err:
         raise OutputError(f"cannot create {out_dir}: {err}") from err
     ex = solution.design.export
-    total = 3 + 4 + 3 + 1 + 3 + 1 + 1
+    total = 3 + 4 + 3 + 1 + 3 + 1 + 1 + (check_angles is not None)
     done = 0
     times: dict[str, float] = {}
 
@@ -616,8 +620,16 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
                                                           ex.stl_angular_deg)
         step(f"STL {name}", t0)
     t0 = time.perf_counter()
-    files.update(_deformed_files(solution, parts, out_dir))
+    from .tessellate import triangulation
+    meshes = {k: triangulation(p.shape, k) for k, p in parts.items()}
+    files.update(_deformed_files(solution, meshes, out_dir))
     step("deformed state", t0)
+    checked = None
+    if check_angles is not None:
+        from ..mesh.parts_check import parts_check
+        t0 = time.perf_counter()
+        checked = parts_check(solution, meshes, placements(solution), check_angles).to_json()
+        step("3D check of the parts", t0)
     dxf = {}
     for name, part in parts.items():
         t0 = time.perf_counter()
@@ -631,19 +643,19 @@ def export_all(solution, out_dir: Path, progress: Progress = None) -> dict[str, 
     step("CSV profiles", t0)
     t0 = time.perf_counter()
     report = cad_report(solution, parts, triangles, files, times, dxf)
+    if checked is not None:
+        report["parts_check"] = checked
     files["cad_report.json"] = _atomic(out_dir / "cad_report.json",
                                        lambda p: p.write_text(json.dumps(report, indent=2), encoding="utf-8"))
     step("CAD report", t0)
     return files
 
 
-def _deformed_files(solution, parts: dict[str, Part], out_dir: Path) -> dict[str, Path]:
+def _deformed_files(solution, meshes: dict, out_dir: Path) -> dict[str, Path]:
     """``flexspline_deformed.stl`` and ``assembly_deformed.3mf`` (:mod:`hdgear.mesh.deformed_files`), from the
     triangulations the STLs were written from."""
     from ..mesh.deformed_files import write_deformed_files
-    from .tessellate import triangulation
-    return write_deformed_files(solution, {k: triangulation(p.shape, k) for k, p in parts.items()},
-                                placements(solution), out_dir)
+    return write_deformed_files(solution, meshes, placements(solution), out_dir)
 
 
 def cad_report(solution, parts: dict[str, Part], triangles: dict[str, int], files: dict[str, Path],

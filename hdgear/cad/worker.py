@@ -19,7 +19,7 @@ frame each (:func:`hdgear.child.read_frame`):
   would have raised in-process (``KernelError``, ``OutputError``, ``OSError`` ...), re-raised here.
 
 Command line of the child (after the bootstrap): ``PARENT_PID``; the job, ``{"solution": Solution,
-"out_dir": str}``, is one pickle on its stdin.
+"out_dir": str, "check_angles": int or None}``, is one pickle on its stdin.
 """
 
 from __future__ import annotations
@@ -63,13 +63,13 @@ class CadJob:
         if solution is not None:
             self.send(solution)
 
-    def send(self, solution) -> None:
+    def send(self, solution, check_angles: int | None = None) -> None:
         """Hand the child its solution. A job made with ``solution=None`` starts the child at once, which
         imports OCP (seconds) while this process finishes what the solids need (the build: the coning
         relief), and waits for this."""
         if self._sent:
             raise RuntimeError("the solids process already has its solution")
-        payload = pickle.dumps({"solution": solution, "out_dir": str(self.out_dir)},
+        payload = pickle.dumps({"solution": solution, "out_dir": str(self.out_dir), "check_angles": check_angles},
                                protocol=pickle.HIGHEST_PROTOCOL)
         t = threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put), daemon=True)
         self._threads.append(t)
@@ -192,7 +192,8 @@ def main(argv: list[str]) -> int:
         from .export import export_all       # OCP's import, while the build's process may still be solving
         job = pickle.load(sys.stdin.buffer)
         files = export_all(job["solution"], Path(job["out_dir"]),
-                           progress=lambda stage, done, total: send(("progress", stage, done, total)))
+                           progress=lambda stage, done, total: send(("progress", stage, done, total)),
+                           check_angles=job.get("check_angles"))
         send(("done", {name: str(p) for name, p in files.items()}))
         os._exit(0)         # every file is closed: skip tearing down the OCC shapes, which takes seconds
     except BrokenPipeError:                               # the build stopped listening

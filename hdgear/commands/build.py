@@ -57,6 +57,17 @@ def run(args) -> int:
     return result.exit_code
 
 
+def _parts_line(parts: dict | None) -> list[str]:
+    """The build's line on the parts' own 3D check (none with --no-3d)."""
+    if parts is None:
+        return []
+    verdict = (f"INTERFERENCE on teeth {', '.join(map(str, parts['interfering_teeth'][:12]))}"
+               if parts["interference"] else "clear")
+    return [f"parts in 3D       {verdict}: deepest {parts['max_depth_mm'] * 1e3:.2f} µm"
+            f" over {parts['angles']} angles"
+            f"  (counts above {parts['gate_mm'] * 1e3:g} µm: tolerance + the STL chords)"]
+
+
 def summary(result) -> str:
     """The short table printed at the end of a build."""
     c = result.check.to_json()
@@ -68,6 +79,7 @@ def summary(result) -> str:
         + ("  (conjugate flanks in contact)" if abs(c['min_clearance_mm']) < c['tolerance_mm'] else ""),
         f"interference      {'YES — max penetration %.2f µm' % (c['max_penetration_mm'] * 1e3) if c['interference'] else 'none'}"
         f"  (tolerance {c['tolerance_mm'] * 1e3:g} µm)",
+        *_parts_line(result.parts_check),
         f"output            {result.out_dir}"
         + (f"  ({len(result.kept)} entries hdgear did not write left alone)" if result.kept else ""),
         "files:",

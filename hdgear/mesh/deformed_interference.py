@@ -43,6 +43,9 @@ class InterferencePiece:
     volume : float
     depth_by_z : list of (z, depth)
         The depth of its transverse section at each sampled z.
+    flank : str
+        ``"right"`` where the piece's centre lies on the tooth's +X1 side of its axis, else ``"left"``
+        (the 2D and coned checks' convention).
     """
 
     tooth: int
@@ -51,9 +54,11 @@ class InterferencePiece:
     depth: float
     volume: float
     depth_by_z: list
+    flank: str = ""
 
     def to_json(self) -> dict:
-        return {"tooth": self.tooth, "z_mm": [self.z_min, self.z_max], "depth_um": self.depth * 1e3,
+        return {"tooth": self.tooth, "flank": self.flank, "z_mm": [self.z_min, self.z_max],
+                "depth_um": self.depth * 1e3,
                 "volume_mm3": self.volume, "depth_by_z_um": [(z, d * 1e3) for z, d in self.depth_by_z]}
 
 
@@ -86,7 +91,7 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     if inter.is_empty():
         return []
     tol = float(solution.design.check.interference_tol)
-    O, _, _ = solution.tooth_frames(theta)
+    O, N, _ = solution.tooth_frames(theta)
     tooth_angle = np.arctan2(O[:, 1], O[:, 0])
     out = []
     for piece in inter.decompose():
@@ -98,8 +103,11 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
         by_z = [(float(z), 2.0 * _inradius(piece.slice(float(z)), tol)) for z in zs]
         c = 0.5 * (lo + hi)
         gap = (tooth_angle - np.arctan2(c[1], c[0]) + np.pi) % (2.0 * np.pi) - np.pi
-        out.append(InterferencePiece(tooth=int(np.argmin(np.abs(gap))), z_min=float(lo[2]), z_max=float(hi[2]),
-                                     depth=max(d for _, d in by_z), volume=float(piece.volume()), depth_by_z=by_z))
+        i = int(np.argmin(np.abs(gap)))
+        side = (c[0] - O[i, 0]) * -N[i, 1] + (c[1] - O[i, 1]) * N[i, 0]
+        out.append(InterferencePiece(tooth=i, z_min=float(lo[2]), z_max=float(hi[2]),
+                                     depth=max(d for _, d in by_z), volume=float(piece.volume()), depth_by_z=by_z,
+                                     flank="right" if side > 0.0 else "left"))
     return sorted(out, key=lambda p: -p.depth)
 
 

@@ -1,0 +1,97 @@
+"""The 3D check on the real parts: the exported tessellations, the flexspline deformed at every angle.
+
+``hdgear check`` and the build's check intersect a coned rim built from the deformed transverse
+sections (:mod:`hdgear.mesh.interference3d`). That rim is made from the same section data as the
+relieved part, but it is not the part. This check takes the parts themselves: the triangulations
+``flexspline.stl`` and ``circular_spline.stl`` are written from (OCC's, of the STEP solids). At every
+checked wave-generator angle it deforms the flexspline's mesh through the deformation field
+(:mod:`.deformed`: each section at its own w0, the teeth leaning with the wall) and intersects it
+with the circular spline's mesh in its assembly place (:func:`.deformed_interference.deformed_interference`).
+
+What it can see is bounded by the tessellations. Each face lies within ``export.stl_linear`` of its
+surface, so two surfaces in conjugate contact can show overlap slivers up to the two deflections
+together. A piece counts as interference only when it is deeper than the tolerance plus that chord
+bound, 2·``stl_linear``. The shallower pieces are reported, not counted. Below the chord bound, the
+coned-rim check decides. This check catches what the rim cannot show: a part whose surfaces stray
+from the section data (a fit, a loft, a placement), and the assembly a user opens clashing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis.assembly import mesh_period
+
+__all__ = ["PartsCheck", "parts_check"]
+
+
+@dataclass(frozen=True)
+class PartsCheck:
+    """The parts' intersection at every checked angle (mm, mm³, rad).
+
+    Attributes
+    ----------
+    thetas : list of float
+        Wave-generator angles over one mesh period.
+    deepest : list of float
+        Each angle's deepest piece (0 where the parts do not meet).
+    pieces : list of dict
+        Every piece deeper than the tolerance: ``theta_deg``, ``tooth``, ``flank``, ``z_mm`` (its axial extent
+        from the flexspline's open end), ``depth_mm``, ``volume_mm3``.
+    tolerance, chord_bound : float
+        The interference tolerance and 2·``stl_linear``; a piece deeper than their sum is interference.
+    """
+
+    thetas: list
+    deepest: list
+    tolerance: float
+    chord_bound: float
+    pieces: list = field(default_factory=list)
+
+    @property
+    def gate(self) -> float:
+        return self.tolerance + self.chord_bound
+
+    @property
+    def interference(self) -> bool:
+        return any(p["depth_mm"] > self.gate for p in self.pieces)
+
+    def to_json(self) -> dict:
+        return {"angles": len(self.thetas), "tolerance_mm": self.tolerance, "chord_bound_mm": self.chord_bound,
+                "gate_mm": self.gate, "max_depth_mm": float(max(self.deepest, default=0.0)),
+                "interference": self.interference,
+                "interfering_teeth": sorted({p["tooth"] for p in self.pieces if p["depth_mm"] > self.gate}),
+                "deepest_by_angle_mm": [float(d) for d in self.deepest], "pieces": self.pieces}
+
+
+def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsCheck:
+    """Intersect the parts' meshes at ``angles`` wave-generator angles over one mesh period.
+
+    Parameters
+    ----------
+    solution : hdgear.solution.Solution
+    meshes : dict
+        ``"flexspline"`` and ``"circular_spline"`` → (vertices, faces), part coordinates, mm: the
+        triangulations their STLs are written from.
+    placements : dict
+        part name → (x, y, z, rotation about Z), as :func:`hdgear.dimensions.placements`.
+    angles : int
+    """
+    from .deformed import DeformationField
+    from .deformed_interference import deformed_interference
+    d = solution.design
+    field_ = DeformationField(solution)
+    cs_z = float(placements["circular_spline"][2] - placements["flexspline"][2])
+    thetas = [float(t) for t in np.arange(int(angles)) * mesh_period(d.gear.z_circ) / int(angles)]
+    tol = float(d.check.interference_tol)
+    deepest, pieces = [], []
+    for theta in thetas:
+        found = deformed_interference(solution, meshes["flexspline"], meshes["circular_spline"], theta,
+                                      circular_spline_z=cs_z, field=field_)
+        deepest.append(max((p.depth for p in found), default=0.0))
+        pieces += [{"theta_deg": float(np.degrees(theta)), "tooth": p.tooth, "flank": p.flank,
+                    "z_mm": [p.z_min, p.z_max],
+                    "depth_mm": p.depth, "volume_mm3": p.volume} for p in found if p.depth > tol]
+    return PartsCheck(thetas, deepest, tol, 2.0 * float(d.export.stl_linear), pieces)
