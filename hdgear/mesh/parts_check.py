@@ -86,10 +86,14 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
     cs_z = float(placements["circular_spline"][2] - placements["flexspline"][2])
     thetas = [float(t) for t in np.arange(int(angles)) * mesh_period(d.gear.z_circ) / int(angles)]
     tol = float(d.check.interference_tol)
+    # each piece's depth on five sections across the face, its two ends among them (a coned cup's
+    # penetration is deepest at a face end; a straight cup's hundred pieces measured every 0.25 mm
+    # took 130 s)
+    z_step = max(0.25, float(d.resolved_values()["flexspline"]["width"]) / 4.0)
     deepest, pieces = [], []
     for theta in thetas:
         found = deformed_interference(solution, meshes["flexspline"], meshes["circular_spline"], theta,
-                                      circular_spline_z=cs_z, field=field_)
+                                      circular_spline_z=cs_z, field=field_, z_step=z_step)
         deepest.append(max((p.depth for p in found), default=0.0))
         pieces += [{"theta_deg": float(np.degrees(theta)), "tooth": p.tooth, "flank": p.flank,
                     "z_mm": [p.z_min, p.z_max],
