@@ -72,7 +72,8 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     solution : hdgear.solution.Solution
         The flexspline's design (the deformation field's).
     flexspline_mesh, circular_spline_mesh : (vertices, faces) or trimesh.Trimesh
-        The undeformed flexspline (part coordinates) and the circular spline (its own part coordinates).
+        The undeformed flexspline (part coordinates) and the circular spline (its own part coordinates;
+        also a ``manifold3d.Manifold`` of it).
     theta : float
         Wave-generator angle, rad.
     circular_spline_z : float
@@ -83,9 +84,13 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     """
     field = DeformationField(solution) if field is None else field
     body = deformed_body(flexspline_mesh, field, theta)
-    V, F = _arrays(circular_spline_mesh)
-    V = V + np.array([0.0, 0.0, circular_spline_z])
-    cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
+    if isinstance(circular_spline_mesh, m3.Manifold):        # built once by a caller checking many angles
+        cs = circular_spline_mesh.translate((0.0, 0.0, circular_spline_z)) if circular_spline_z else \
+            circular_spline_mesh
+    else:
+        V, F = _arrays(circular_spline_mesh)
+        V = V + np.array([0.0, 0.0, circular_spline_z])
+        cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
     _ok(cs, "the circular spline's mesh")
     inter = _ok(body.manifold ^ cs, "intersecting the deformed flexspline with the circular spline")
     if inter.is_empty():
