@@ -63,8 +63,8 @@ def _parts_line(parts: dict | None) -> list[str]:
         return []
     verdict = (f"INTERFERENCE on teeth {', '.join(map(str, parts['interfering_teeth'][:12]))}"
                if parts["interference"] else "clear")
-    return [f"parts in 3D       {verdict}: deepest {parts['max_depth_mm'] * 1e3:.2f} µm"
-            f" over {parts['angles']} angles"
+    return [f"parts in 3D       {verdict}: deepest {parts['max_depth_mm'] * 1e3:.2f} µm between the STL"
+            f" tessellations over {parts['angles']} angles"
             f"  (counts above {parts['gate_mm'] * 1e3:g} µm: tolerance + the STL chords)"]
 
 
