@@ -219,7 +219,10 @@ class Assembly:
     def cs_per_mm(self) -> float:
         """Flank samples per mm for the circular spline's polygon, raised until the sag holds (found once
         per circular spline and sag: every section of a cup meets the same one)."""
-        return self.cs.shared(("cs_per_mm", float(self.sag)), self._cs_per_mm)
+        shared = getattr(self.cs, "shared", None)          # a Solution; another circular spline (a
+        if shared is None:                                  # textbook internal gear) has no cache
+            return self._cs_per_mm()
+        return shared(("cs_per_mm", float(self.sag)), self._cs_per_mm)
 
     def _cs_per_mm(self) -> float:
         dense = self.cs.flank.polyline(20000.0)
