@@ -224,38 +224,9 @@ class ManifoldCheck:
         each is checked as a contour (:func:`clean_contour`, without dropping points)."""
         outlines = np.asarray(outlines, float)
         walls = np.asarray(walls, float)
-        L, N, _ = outlines.shape
-        M = walls.shape[1]
-        for k in range(L):
-            for P, what in ((outlines[k], "outline"), (walls[k], "inner wall")):
-                clean = clean_contour(P[:, :2], f"the flexspline's deformed {what} at z = {P[0, 2]:.4g} mm")
-                if len(clean) != len(P):
-                    raise KernelError(f"manifold3d: the flexspline's {what} at z = {P[0, 2]:.4g} mm repeats a "
-                                      "point; report the design")
-        verts = np.concatenate([np.concatenate([outlines[k], walls[k]]) for k in range(L)])
-        S = N + M                                              # vertices per section
-        tris = []
-        i = np.arange(N)
-        j = (i + 1) % N
-        w = np.arange(M)
-        v = (w + 1) % M
-        for k in range(L - 1):
-            a, b = k * S, (k + 1) * S
-            # outline (ccw seen from +z): outward is right of travel
-            tris.append(np.stack([a + i, a + j, b + j], -1))
-            tris.append(np.stack([a + i, b + j, b + i], -1))
-            # inner wall (ccw too): the material is outside it, the normal points to the axis
-            tris.append(np.stack([a + N + w, b + N + v, a + N + v], -1))
-            tris.append(np.stack([a + N + w, b + N + w, b + N + v], -1))
-        cap = np.asarray(m3.triangulate([np.ascontiguousarray(outlines[0, :, :2]),
-                                         np.ascontiguousarray(walls[0, ::-1, :2])]), dtype=np.int64)
-        # triangulate indexes the outline, then the reversed wall
-        ids = np.concatenate([np.arange(N), N + np.arange(M)[::-1]])
-        cap = ids[cap]
-        tris.append(cap[:, ::-1])                             # bottom: facing −z
-        tris.append(cap + (L - 1) * S)                        # top: facing +z
-        mesh = m3.Mesh64(np.ascontiguousarray(verts), np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
-        return _checked(m3.Manifold(mesh), "building the coned flexspline band")
+        return _checked(m3.Manifold(_ruled_mesh([((outlines, "deformed outline"),
+                                                   [(walls, "deformed inner wall")])])),
+                        "building the coned flexspline band")
 
     def reach_windows(self, outlines: np.ndarray, walls: np.ndarray, teeth: int,
                       symmetric: bool) -> tuple[list[tuple[np.ndarray, np.ndarray]], float] | None:
@@ -317,30 +288,9 @@ class ManifoldCheck:
     def windowed_band(self, outlines: np.ndarray, walls: np.ndarray, windows) -> m3.Manifold:
         """The C-shaped pieces of a coned band (:meth:`reach_windows`), each joined section to section
         by ruled quads and capped at both ends, as one manifold."""
-        verts, tris, base = [], [], 0
-        L = outlines.shape[0]
-        for o, w in windows:
-            C = np.concatenate([outlines[:, o], walls[:, w[::-1]]], axis=1)          # (L, S, 3), ccw
-            S = C.shape[1]
-            for k in range(L):
-                clean = clean_contour(C[k, :, :2], f"the flexspline's coned band at z = {C[k, 0, 2]:.4g} mm")
-                if len(clean) != S:
-                    raise KernelError(f"manifold3d: the flexspline's coned band at z = {C[k, 0, 2]:.4g} mm "
-                                      "repeats a point; report the design")
-            i = np.arange(S)
-            j = (i + 1) % S
-            for k in range(L - 1):
-                a, b = base + k * S, base + (k + 1) * S
-                tris.append(np.stack([a + i, a + j, b + j], -1))
-                tris.append(np.stack([a + i, b + j, b + i], -1))
-            cap = np.asarray(m3.triangulate([np.ascontiguousarray(C[0, :, :2])]), dtype=np.int64)
-            tris.append(base + cap[:, ::-1])
-            tris.append(base + cap + (L - 1) * S)
-            verts.append(C.reshape(-1, 3))
-            base += L * S
-        mesh = m3.Mesh64(np.ascontiguousarray(np.concatenate(verts)),
-                         np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
-        return _checked(m3.Manifold(mesh), "building the coned flexspline band's reach")
+        pieces = [((np.concatenate([outlines[:, o], walls[:, w[::-1]]], axis=1), "coned band"), [])
+                  for o, w in windows]                                             # each (L, S, 3), ccw
+        return _checked(m3.Manifold(_ruled_mesh(pieces)), "building the coned flexspline band's reach")
 
     def intersect(self, theta: float, outline: np.ndarray, inner_wall: np.ndarray,
                   symmetric: bool = False, teeth: int = 0) -> Intersection3D:
@@ -420,6 +370,52 @@ class ManifoldCheck:
                     if copies == 2.0:              # its twin a half turn away
                         pieces.append((float(piece.volume()), float(-c[0]), float(-c[1])) + extra)
         return Intersection3D(theta, volume, depth, pieces, inter.num_tri() * int(copies))
+
+
+def _ruled_mesh(pieces) -> m3.Mesh64:
+    """A closed mesh of solids lofted through transverse sections.
+
+    ``pieces``: per solid, ((outer (L, S, 3), name), [(hole (L, M, 3), name), ...]), every contour
+    counter-clockwise seen from +z and with the same points in the same order in each of its L
+    sections (each checked by :func:`clean_contour`, which must drop none). Section k of a piece is
+    its outer contour then its holes; neighbouring sections are joined by ruled quads (an outer
+    contour's faces point out of it, a hole's into the hole), the first and last sections capped.
+    """
+    verts, tris, base = [], [], 0
+    for outer, holes in pieces:
+        contours = [outer] + list(holes)
+        L = outer[0].shape[0]
+        for P, what in contours:
+            for k in range(L):
+                where = f"the flexspline's {what} at z = {P[k, 0, 2]:.4g} mm"
+                if len(clean_contour(P[k, :, :2], where)) != P.shape[1]:
+                    raise KernelError(f"manifold3d: {where} repeats a point; report the design")
+        sizes = [P.shape[1] for P, _ in contours]
+        S = sum(sizes)                                          # vertices per section
+        starts = np.cumsum([0] + sizes[:-1])
+        for k in range(L - 1):
+            for (P, _), n0, outside in zip(contours, starts, [True] + [False] * len(holes)):
+                i = np.arange(P.shape[1])
+                j = (i + 1) % P.shape[1]
+                a, b = base + k * S + n0, base + (k + 1) * S + n0
+                if outside:                 # ccw seen from +z: outward is right of travel
+                    tris.append(np.stack([a + i, a + j, b + j], -1))
+                    tris.append(np.stack([a + i, b + j, b + i], -1))
+                else:                       # a hole, ccw too: the material is outside it
+                    tris.append(np.stack([a + i, b + j, a + j], -1))
+                    tris.append(np.stack([a + i, b + i, b + j], -1))
+        # triangulate indexes the outer contour, then each hole reversed
+        loops = [outer[0][0, :, :2]] + [P[0, ::-1, :2] for P, _ in holes]
+        cap = np.asarray(m3.triangulate([np.ascontiguousarray(q) for q in loops]), dtype=np.int64)
+        ids = np.concatenate([np.arange(sizes[0])]
+                             + [n0 + np.arange(n)[::-1] for n, n0 in zip(sizes[1:], starts[1:])])
+        cap = base + ids[cap]
+        tris.append(cap[:, ::-1])                               # bottom: facing −z
+        tris.append(cap + (L - 1) * S)                          # top: facing +z
+        verts.append(np.concatenate([np.concatenate([P[k] for P, _ in contours]) for k in range(L)]))
+        base += L * S
+    return m3.Mesh64(np.ascontiguousarray(np.concatenate(verts)),
+                     np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
 
 
 def _levels(z: np.ndarray) -> list[float]:
