@@ -205,6 +205,17 @@ class ClearanceEngine:
             sign = np.where(better, s, sign)
         return np.where(sign < 0.0, -best, best)
 
+    def signed_distance_near(self, P: np.ndarray, bound: float) -> np.ndarray:
+        """:meth:`signed_distance_to_cs` for the points less than ``bound`` inside the circular spline's
+        tip circle (or outside it); for the others their depth inside that circle less the sag (the
+        polygon's chords dip by it), a lower bound on their distance above ``bound``: the circular
+        spline has no material inside its tip circle."""
+        below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag
+        near = below < bound
+        out = below.copy()
+        out[near] = self.signed_distance_to_cs(P[near])
+        return out
+
     # ------------------------------------------------------------------ one state
     def evaluate(self, state: AssembledState) -> ToothClearance:
         """Every tooth's numbers at ``state``; a state symmetric under a half turn (see
@@ -259,14 +270,10 @@ class ClearanceEngine:
         z, k, _ = local.shape
         a, b = self.asm.tip_span
         P = rot(local).reshape(-1, 2)
-        # the circular spline has no material inside its tip circle: a vertex more than mesh_gap inside
-        # it is at least that far from it, which is all a tooth out of mesh needs (its clearance is then
-        # a lower bound above mesh_gap); the vertices near the ring, a quarter or so, are measured. If
-        # nothing came within mesh_gap, every vertex is measured, so the smallest clearance is exact.
-        below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag     # its chords dip by the sag
-        near = below < self.mesh_gap
-        dt = below.copy()
-        dt[near] = self.signed_distance_to_cs(P[near])
+        # a tooth out of mesh needs only a lower bound above mesh_gap; the vertices near the ring, a
+        # quarter or so, are measured. If nothing came within mesh_gap, every vertex is measured, so the
+        # smallest clearance is exact.
+        dt = self.signed_distance_near(P, self.mesh_gap)
         if not (dt < self.mesh_gap).any():
             dt = self.signed_distance_to_cs(P)
         dt = dt.reshape(z, k)

@@ -372,17 +372,12 @@ class _Swept:
         self.n = np.concatenate(ns)[order]
 
     def _at(self, O, n, P) -> np.ndarray:
-        """Signed distance of the tooth points P at the placements (O, n). The circular spline has no
-        material inside its tip circle, so a point more than :attr:`bound` inside it gets its depth
-        there, a lower bound on its distance; the relief and its clearances need exact values only
-        below the allowance, far under the bound."""
+        """Signed distance of the tooth points P at the placements (O, n); beyond :attr:`bound` a lower
+        bound (:meth:`ClearanceEngine.signed_distance_near`): the relief and its clearances need exact
+        values only below the allowance, far under the bound."""
         t = np.stack([-n[..., 1], n[..., 0]], -1)
         G = (O + P[..., 0, None] * t + P[..., 1, None] * n).reshape(-1, 2)
-        below = self.engine.asm.r_add - np.hypot(G[:, 0], G[:, 1]) - self.engine.asm.sag   # chords dip by the sag
-        near = below < self.bound
-        out = below.copy()
-        out[near] = self.engine.signed_distance_to_cs(G[near])
-        return out.reshape(np.broadcast_shapes(O.shape, P.shape)[:-1])
+        return self.engine.signed_distance_near(G, self.bound).reshape(np.broadcast_shapes(O.shape, P.shape)[:-1])
 
     def all(self, P: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
         """Signed distance of every point at every placement (or at placements ``k``), (placements, points)."""
