@@ -501,12 +501,14 @@ def _teeth_of_pieces(pieces: list, state) -> list[int]:
 def _flanks_of_pieces(pieces: list, state) -> list[str]:
     """Which side of its tooth's axis each 3D piece's centre lies on: "right" on the tooth's +X1 side."""
     teeth = _teeth_of_pieces(pieces, state)
-    out = []
-    for p, i in zip(pieces, teeth):
-        n = state.axis[i]
-        side = (p[1] - state.origin[i][0]) * -n[1] + (p[2] - state.origin[i][1]) * n[0]
-        out.append("right" if side > 0.0 else "left")
-    return out
+    return [flank_of(p[1], p[2], state.origin[i], state.axis[i]) for p, i in zip(pieces, teeth)]
+
+
+def flank_of(x: float, y: float, origin, axis) -> str:
+    """Which flank of a tooth (frame ``origin``, ``axis`` n) the point (x, y) lies beside: ``"right"`` on
+    its +X1 side (along t = (−n_y, n_x)), else ``"left"``."""
+    side = (x - origin[0]) * -axis[1] + (y - origin[1]) * axis[0]
+    return "right" if side > 0.0 else "left"
 
 
 def half_turn_symmetric(state) -> bool:

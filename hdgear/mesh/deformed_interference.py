@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
+from ..analysis.check import flank_of
 from .deformed import DeformationField, deformed_body
 from .interference3d import _checked as _ok
 from .interference3d import inradius as _inradius
@@ -72,8 +73,7 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     solution : hdgear.solution.Solution
         The flexspline's design (the deformation field's).
     flexspline_mesh, circular_spline_mesh : (vertices, faces) or trimesh.Trimesh
-        The undeformed flexspline (part coordinates) and the circular spline (its own part coordinates;
-        also a ``manifold3d.Manifold`` of it).
+        The undeformed flexspline (part coordinates) and the circular spline (its own part coordinates).
     theta : float
         Wave-generator angle, rad.
     circular_spline_z : float
@@ -84,13 +84,9 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
     """
     field = DeformationField(solution) if field is None else field
     body = deformed_body(flexspline_mesh, field, theta)
-    if isinstance(circular_spline_mesh, m3.Manifold):        # built once by a caller checking many angles
-        cs = circular_spline_mesh.translate((0.0, 0.0, circular_spline_z)) if circular_spline_z else \
-            circular_spline_mesh
-    else:
-        V, F = _arrays(circular_spline_mesh)
-        V = V + np.array([0.0, 0.0, circular_spline_z])
-        cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
+    V, F = _arrays(circular_spline_mesh)
+    V = V + np.array([0.0, 0.0, circular_spline_z])
+    cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
     _ok(cs, "the circular spline's mesh")
     inter = _ok(body.manifold ^ cs, "intersecting the deformed flexspline with the circular spline")
     if inter.is_empty():
@@ -109,10 +105,9 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
         c = 0.5 * (lo + hi)
         gap = (tooth_angle - np.arctan2(c[1], c[0]) + np.pi) % (2.0 * np.pi) - np.pi
         i = int(np.argmin(np.abs(gap)))
-        side = (c[0] - O[i, 0]) * -N[i, 1] + (c[1] - O[i, 1]) * N[i, 0]
         out.append(InterferencePiece(tooth=i, z_min=float(lo[2]), z_max=float(hi[2]),
                                      depth=max(d for _, d in by_z), volume=float(piece.volume()), depth_by_z=by_z,
-                                     flank="right" if side > 0.0 else "left"))
+                                     flank=flank_of(c[0], c[1], O[i], N[i])))
     return sorted(out, key=lambda p: -p.depth)
 
 

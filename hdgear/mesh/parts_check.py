@@ -91,11 +91,8 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
     # took 130 s)
     z_step = max(0.25, float(d.resolved_values()["flexspline"]["width"]) / 4.0)
     deepest, pieces = [], []
-    import manifold3d as m3
-    V, F = meshes["circular_spline"]
-    ring = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V, float), np.ascontiguousarray(F, np.uint64)))
     for theta in thetas:
-        found = deformed_interference(solution, meshes["flexspline"], ring, theta,
+        found = deformed_interference(solution, meshes["flexspline"], meshes["circular_spline"], theta,
                                       circular_spline_z=cs_z, field=field_, z_step=z_step)
         deepest.append(max((p.depth for p in found), default=0.0))
         pieces += [{"theta_deg": float(np.degrees(theta)), "tooth": p.tooth, "flank": p.flank,
