@@ -197,6 +197,35 @@ def test_stl_is_watertight_with_the_step_volume(relieved):
     assert mesh.volume == pytest.approx(_volume(shape), rel=1e-3)
 
 
+def test_stl_follows_the_relief_law_within_its_chord_tolerance(relieved):
+    """Every vertex, edge midpoint and centroid of the STL's flank and tip triangles lies within
+    stl_linear + spline_tol of the relieved tooth at its own height (tooth_at). Before the flank faces
+    were split at the relief sections, OCC spanned each face width with single triangles: 66 µm off
+    the law mid-face on this design; split but meshed without surface-deflection control, 6 µm."""
+    import trimesh
+    sol, relief, _, _, out, _ = relieved
+    ex = sol.design.export
+    m = trimesh.load(out / "flexspline.stl", force="mesh")
+    r_root = next(p for p in _profile(sol).pieces if p.label == "root-land").radius
+    width = float(relief.zs[-1])
+    T = m.triangles
+    c = T.mean(axis=1)
+    side = (np.abs(m.face_normals[:, 2]) < 0.5) & (np.hypot(c[:, 0], c[:, 1]) > r_root + 2e-3) \
+        & (c[:, 2] > -1e-9) & (c[:, 2] < width + 1e-9)                # flanks and tip lands, not roots or ends
+    T = T[side]
+    P = np.concatenate([c[side], 0.5 * (T + np.roll(T, 1, axis=1)).reshape(-1, 3), T.reshape(-1, 3)])
+    z_rows = np.round(P[:, 2], 6)
+    heights = np.unique(z_rows)
+    assert len(heights) > 4 * len(relief.zs)                          # the test sees between the sections
+    worst = 0.0
+    for z in heights:
+        at = z_rows == z
+        tooth, _ = relief.tooth_at(float(np.clip(z, 0.0, width)))
+        d = _to_polyline(_to_tooth_frame(P[at, :2], sol.design.gear.z_flex, sol.kinematics.r_m), tooth)
+        worst = max(worst, float(d.max()))
+    assert worst <= ex.stl_linear + ex.spline_tol + 1e-6, f"STL {worst * 1e3:.2f} µm from the relief law"
+
+
 # ------------------------------------------------------------------------------------- no relief: a prism
 @pytest.mark.parametrize("changes", [{"flexspline": {"type": "ring"}}, {"flexspline": {"coning": "none"}}],
                          ids=["ring", "coning-none"])

@@ -171,10 +171,15 @@ def write_assembly_step(parts: dict[str, Part], solution, path: Path, name: str 
 def mesh(part: Part, linear: float, angular_deg: float) -> int:
     """Triangulate a part in place (both cores); returns the triangle count.
 
-    Every face of these parts is a plane or ruled along Z (prisms of the profiles),
-    so a triangulation between the edges' discretisations is within the chord
-    tolerance of the surface: the mesher's extra surface-deflection control is
-    switched off (a fifth fewer triangles and ~10 % faster, the same volume).
+    Most faces of these parts are planes or ruled along Z (prisms of the profiles), so a
+    triangulation between the edges' discretisations is within the chord tolerance of the
+    surface: for them the mesher's extra surface-deflection control is switched off (a fifth
+    fewer triangles and ~10 % faster, the same volume). A relieved flexspline's flanks are not
+    ruled along Z: they are ruled only between relief sections, and twist between them. Split at
+    the sections (:class:`~hdgear.cad.rim.RelievedRim`) but meshed without the control, the
+    triangles that cross a strip diagonally left its STL up to 6 µm from the relief law on the
+    coarse test design (2 µm chords); with it, 1.8 µm, for 35 % more triangles. So the control
+    is on for a part with relieved faces.
     """
     from OCP.BRep import BRep_Tool
     from OCP.IMeshTools import IMeshTools_Parameters
@@ -185,7 +190,7 @@ def mesh(part: Part, linear: float, angular_deg: float) -> int:
     params.Deflection = float(linear)
     params.Angle = math.radians(angular_deg)
     params.InParallel = True
-    params.ControlSurfaceDeflection = False
+    params.ControlSurfaceDeflection = "relieved" in part.report
     m = BRepMesh_IncrementalMesh(part.shape, params)
     if not m.IsDone():
         raise KernelError(f"{part.name}: OCC's mesher failed; try a larger export.stl_linear")

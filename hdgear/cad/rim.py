@@ -93,50 +93,60 @@ class RelievedRim:
 
     ``bottom`` / ``top``: (vertices, edges), vertex k starting edge k, ``per`` edges per tooth
     (the surface pieces, then the root land), tooth j starting at vertex j·per on its left root corner.
+
+    Each flank surface is split at the relief's sections into one face per interval between
+    neighbouring sections (the surface there is ruled between two exact section curves): the section
+    curves become edges, so a mesher's triangulation has a row of vertices on every relief section
+    instead of spanning the face width with single triangles (which, with the mesher's surface
+    deflection control off, left the STL up to 66 µm from the relief law on the coarse test design).
+    The geometry is unchanged: each face's surface is its interval of the whole surface, bit for bit.
     """
 
     def __init__(self, surfaces: list[FlankSurface], z_teeth: int, r_root: float, width: float):
         self.per = len(surfaces) + 1
         self.faces: list[TopoDS_Face] = []
         n = z_teeth
-        z0, z1 = float(surfaces[0].v_knots[0]), float(surfaces[0].v_knots[-1])
-        if abs(z0) > 1e-12 or abs(z1 - width) > 1e-9:
-            raise KernelError(f"the relief's sections span [{z0:g}, {z1:g}] mm, not the rim's [0, {width:g}] mm")
+        zs = np.unique(np.round(np.asarray(surfaces[0].v_knots, float), 12))       # the relief sections
+        if abs(zs[0]) > 1e-12 or abs(zs[-1] - width) > 1e-9:
+            raise KernelError(f"the relief's sections span [{zs[0]:g}, {zs[-1]:g}] mm, not the rim's [0, {width:g}] mm")
+        if any(s.degree_v != 1 or len(s.v_knots) != len(zs) + 2 for s in surfaces):
+            raise KernelError("the relieved surfaces are not ruled between the relief sections (degree 1 along z)")
+        zs[0], zs[-1] = 0.0, float(width)
+        m = len(zs) - 1                                              # intervals
         cyl = Geom_CylindricalSurface(gp_Ax3(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1), gp_Dir(1, 0, 0)), float(r_root))
         bottom_v, bottom_e, top_v, top_e = [], [], [], []
         teeth = []
         for j in range(n):
             R = _rot(2.0 * math.pi * j / n)
-            poles = [s.poles @ R.T for s in surfaces]
-            # the piece boundaries: vertices at both ends and the vertical edge between them
-            cols = [p[0] for p in poles] + [poles[-1][-1]]                  # (nv, 3) each
-            vb = [vertex(c[0, :2], 0.0) for c in cols]
-            vt = [vertex(c[-1, :2], width) for c in cols]
-            vk = surfaces[0].v_knots
-            dv = surfaces[0].degree_v
-            sides = [_edge(_curve(c, vk, dv), vb[k], vt[k], z0, z1, "a flank boundary") for k, c in enumerate(cols)]
-            bot, top = [], []
+            poles = [s.poles @ R.T for s in surfaces]                # (nu, m + 1, 3) each
+            # the piece boundaries (columns): a vertex on every section, a straight edge between sections
+            cols = [p[0] for p in poles] + [poles[-1][-1]]           # (m + 1, 3) each
+            verts = [[vertex(c[i, :2], zs[i]) for i in range(m + 1)] for c in cols]
+            sides = [[_edge(_curve(c[i:i + 2], np.r_[zs[i], zs[i], zs[i + 1], zs[i + 1]], 1), vs[i], vs[i + 1],
+                            zs[i], zs[i + 1], "a flank boundary") for i in range(m)] for c, vs in zip(cols, verts)]
+            rows = [[_edge(_curve(p[:, i], s.u_knots, s.degree_u), verts[k][i], verts[k + 1][i], 0.0, 1.0, s.label)
+                     for i in range(m + 1)] for k, (s, p) in enumerate(zip(surfaces, poles))]
             for k, (s, p) in enumerate(zip(surfaces, poles)):
-                eb = _edge(_curve(p[:, 0], s.u_knots, s.degree_u), vb[k], vb[k + 1], 0.0, 1.0, s.label)
-                et = _edge(_curve(p[:, -1], s.u_knots, s.degree_u), vt[k], vt[k + 1], 0.0, 1.0, s.label)
-                loop = [(eb, True, _line2d((0.0, z0), (1.0, 0.0))),
-                        (sides[k + 1], True, _line2d((1.0, 0.0), (0.0, 1.0))),
-                        (et, False, _line2d((0.0, z1), (1.0, 0.0))),
-                        (sides[k], False, _line2d((0.0, 0.0), (0.0, 1.0)))]
-                self.faces.append(_face(_surface(p, s), loop))
-                bot.append(eb)
-                top.append(et)
-            teeth.append((vb, vt, sides, bot, top))
+                for i in range(m):
+                    loop = [(rows[k][i], True, _line2d((0.0, zs[i]), (1.0, 0.0))),
+                            (sides[k + 1][i], True, _line2d((1.0, 0.0), (0.0, 1.0))),
+                            (rows[k][i + 1], False, _line2d((0.0, zs[i + 1]), (1.0, 0.0))),
+                            (sides[k][i], False, _line2d((0.0, 0.0), (0.0, 1.0)))]
+                    strip = FlankSurface(s.label, s.u_knots, np.r_[zs[i], zs[i], zs[i + 1], zs[i + 1]],
+                                         p[:, i:i + 2], s.deviation, s.span, s.degree_u, 1)
+                    self.faces.append(_face(_surface(strip.poles, strip), loop))
+            teeth.append(([v[0] for v in verts], [v[-1] for v in verts], sides,
+                          [r[0] for r in rows], [r[-1] for r in rows]))
         for j in range(n):                        # the root lands, right corner C of j → left C of j + 1
             vb, vt, sides, bot, top = teeth[j]
             nb, nt, nsides, _, _ = teeth[(j + 1) % n]
             ab = circle_edge((0.0, 0.0), r_root, vb[-1], nb[0], True, 0.0, "a root land")
             at = circle_edge((0.0, 0.0), r_root, vt[-1], nt[0], True, width, "a root land")
             t0, t1 = BRep_Tool.Range_s(ab)
-            loop = [(ab, True, _line2d((0.0, 0.0), (1.0, 0.0))),
-                    (nsides[0], True, _line2d((t1, 0.0), (0.0, 1.0))),
-                    (at, False, _line2d((0.0, z1), (1.0, 0.0))),
-                    (sides[-1], False, _line2d((t0, 0.0), (0.0, 1.0)))]
+            loop = ([(ab, True, _line2d((0.0, 0.0), (1.0, 0.0)))]
+                    + [(e, True, _line2d((t1, 0.0), (0.0, 1.0))) for e in nsides[0]]
+                    + [(at, False, _line2d((0.0, float(width)), (1.0, 0.0)))]
+                    + [(e, False, _line2d((t0, 0.0), (0.0, 1.0))) for e in reversed(sides[-1])])
             self.faces.append(_face(cyl, loop))
             bottom_v += vb
             top_v += vt

@@ -415,7 +415,8 @@ class BodyCheck:
     genus: int
     volume: float
     volume_change: float           # relative to the undeformed mesh's volume
-    min_normal_dot: float          # smallest cos between a triangle's normal and its undeformed one (rotated)
+    min_normal_dot: float          # smallest cos between a triangle's normal and its undeformed one (rotated),
+    #                                over the triangles whose height is at least FOLD_TOL (a sliver's normal is noise)
     sections: int                  # transverse sections tested
     crossing_sections: int         # of those, how many had crossing edges (a self-intersection)
 
@@ -446,6 +447,10 @@ def check_body(body: DeformedBody, undeformed, field: DeformationField, section_
     n0 = _normals(V0r, F0)
     n1 = _normals(np.asarray(m.vertices), F0)
     dots = np.einsum("ij,ij->i", n0, n1)
+    # a sliver's normal means nothing: OCC's mesher leaves triangles some 10 nm high along the relieved rim's
+    # strip edges, and a deformation of a few nm turns them over (cos -0.8 on the coarse test design) without
+    # any fold of the surface; such a fold, if it were one, shows in the sections below
+    dots = dots[_heights(V0, F0) >= FOLD_TOL]
     if section_z is None:
         lv = np.unique(np.round(V0[:, 2], 6))
         section_z = (lv[:-1, None] + np.array([0.25, 0.5, 0.75])[None] * np.diff(lv)[:, None]).ravel()
@@ -491,6 +496,13 @@ def _section(V: np.ndarray, F: np.ndarray, z: float) -> np.ndarray:
     t = (z - a[..., 2]) / np.where(c, b[..., 2] - a[..., 2], 1.0)
     P = (a + t[..., None] * (b - a))[..., :2]                           # (h, 3, 2)
     return P[c].reshape(-1, 2, 2)
+
+
+def _heights(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Each triangle's smallest height (twice its area over its longest edge), mm."""
+    T = V[F]
+    longest = np.linalg.norm(np.roll(T, -1, axis=1) - T, axis=2).max(axis=1)
+    return np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1) / np.maximum(longest, 1e-300)
 
 
 def _normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
