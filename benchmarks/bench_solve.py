@@ -44,6 +44,9 @@ def main() -> None:
         # the paper's design on the other wave generators
         "wei2025 cosine": default_design().with_changes(name="cosine", wave={"shape": "cosine"}),
         "wei2025 cam": default_design().with_changes(name="cam", wave={"shape": "cam"}),
+        "wei2025 2 rollers": default_design().with_changes(name="rollers2", wave={"shape": "rollers"}),
+        "wei2025 4 rollers": default_design().with_changes(name="rollers4", wave={"shape": "rollers",
+                                                                                   "roller_count": 4}),
     }
     print(f"imports (numpy, scipy, hdgear): {t_import * 1e3:.0f} ms\n")
     print(f"{'design':<20} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
@@ -75,6 +78,17 @@ def main() -> None:
         base = med["total"] if base is None else base
         print(f"{name:<20} {med['kin']:>10.1f} {med['dom']:>10.1f} {med['flank']:>10.1f} {med['total']:>10.1f} "
               f"{med['outline']:>11.1f} {n_roots:>6} {med['total'] / base:>9.2f}x")
+    # the rollers' elastica is solved once per design (cached): the table's kinematics reuses it, so time it cold
+    from hdgear.geometry import rollers
+    for name in ("wei2025 2 rollers", "wei2025 4 rollers"):
+        d, runs = designs[name], []
+        for _ in range(args.repeat):
+            rollers.ring_on_rollers.cache_clear()
+            a = time.perf_counter()
+            Kinematics(d)
+            runs.append(time.perf_counter() - a)
+        med = statistics.median(runs) * 1e3
+        print(f"{name}: kinematics with the elastica solved afresh {med:.1f} ms ({med / base:.2f}x the default's solve)")
     # whole CLI process, cold, for reference
     runs = []
     for _ in range(3):

@@ -131,7 +131,8 @@ class CircularSplineParams:
 class WaveParams:
     shape: str = _f("ellipse", "", "wave-generator shape: ellipse (the paper's perimeter-preserving ellipse as "
                     "the neutral curve), cosine (w0·cos 2φ on the neutral circle) or cam (an elliptical cam "
-                    "under a flexible bearing)", choices=("ellipse", "cosine", "cam"))
+                    "under a flexible bearing) or rollers (two or four rollers under the wall)",
+                    choices=("ellipse", "cosine", "cam", "rollers"))
     w0_coef: float = _f(1.03, "", "radial deformation coefficient w0* (w0 = w0*·m)")
     bearing_section: float | None = _f(None, "mm", "radial section of the flexible bearing between plug (or cam) "
                                        "and flexspline")
@@ -139,6 +140,14 @@ class WaveParams:
                              "(bearing_section + d/2); if given it must agree")
     cam_b: float | None = _f(None, "mm", "cam semi-minor axis, shape = cam only: derived so the neutral layer "
                              "keeps its length; if given it must agree")
+    roller_count: int | None = _f(None, "", "shape = rollers only: 2 (on the major axis) or 4 (two pairs at "
+                                  "±roller_angle_deg about it); default 2")
+    roller_diameter: float | None = _f(None, "mm", "shape = rollers only: the rollers' running diameter "
+                                       "(default 0.3·m·Zr)")
+    roller_angle_deg: float | None = _f(None, "°", "shape = rollers with 4 rollers only: each pair's rollers at "
+                                        "±this angle about the major axis (default 30)")
+    roller_center_radius: float | None = _f(None, "mm", "shape = rollers only: the roller centres' distance from "
+                                            "the axis, derived from w0; if given it must agree")
     width: float | None = _f(None, "mm", "axial width of the plug")
     bore_diameter: float | None = _f(None, "mm", "plug bore diameter")
     density: float | None = _f(None, "kg/m³", "material density, for the part's mass in the report")
@@ -564,6 +573,7 @@ class Design:
         from .geometry.wave import SHAPES
         SHAPES[self.wave.shape].check(self)
         self._check_cam_axes()
+        self._check_roller_keys()
         if dv.w0 >= 0.25 * dv.r_m:
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"w0 = {dv.w0:.4g} mm is over a quarter of the neutral radius {dv.r_m:.4g} mm")
@@ -606,6 +616,38 @@ class Design:
                                   f"{abs(given - derived[k]) * 1e6:.4g} nm (cam_a = r_m + w0 - (bearing_section"
                                   " + d/2); cam_b keeps the neutral layer's length): omit it, or change w0_coef, "
                                   "bearing_section or flexspline.d instead")
+
+    def roller_center_radius(self) -> float | None:
+        """The roller centres' derived distance from the axis, mm, for ``wave.shape = "rollers"``; else None."""
+        if self.wave.shape != "rollers":
+            return None
+        from .geometry.wave import wave_generator
+        return wave_generator(self).centre_radius
+
+    def _check_roller_keys(self) -> None:
+        """The roller keys: only for rollers (roller_angle_deg only for four), roller_center_radius as derived."""
+        w = self.wave
+        for name in ("roller_count", "roller_diameter", "roller_angle_deg", "roller_center_radius"):
+            given = getattr(w, name)
+            if given is not None and w.shape != "rollers":
+                raise DesignError(f"wave.{name}", given,
+                                  f"is a roller wave generator's key, only for wave.shape = \"rollers\" "
+                                  f"(the shape is {w.shape!r})")
+        if w.shape != "rollers":
+            return
+        if w.roller_angle_deg is not None and (w.roller_count or 2) == 2:
+            raise DesignError("wave.roller_angle_deg", w.roller_angle_deg,
+                              "is for four rollers (two sit on the major axis); set roller_count = 4 or omit it")
+        if w.bearing_section is not None:
+            raise DesignError("wave.bearing_section", w.bearing_section,
+                              "rollers run on the flexspline's bore directly: there is no flexible bearing")
+        if w.roller_center_radius is not None:
+            derived = self.roller_center_radius()
+            if abs(w.roller_center_radius - derived) > CAM_AXIS_AGREEMENT:
+                raise DesignError("wave.roller_center_radius", w.roller_center_radius,
+                                  f"disagrees with the derived value {derived:.9f} mm by "
+                                  f"{abs(w.roller_center_radius - derived) * 1e6:.4g} nm (it follows from w0, the "
+                                  "roller diameter and the wall): omit it, or change w0_coef or roller_diameter")
 
     # ---------------------------------------------------------------- TOML I/O
     @classmethod
@@ -671,6 +713,13 @@ class Design:
         cam = self.cam_axes()
         if cam is not None:
             vals["wave"].update(cam_a=cam[0], cam_b=cam[1])
+        if self.wave.shape == "rollers":
+            from .geometry import rollers
+            vals["wave"].pop("bearing_section", None)
+            vals["wave"].update(roller_count=rollers.roller_count(self), roller_diameter=rollers.roller_diameter(self),
+                                roller_center_radius=self.roller_center_radius())
+            if rollers.roller_count(self) == 4:
+                vals["wave"]["roller_angle_deg"] = math.degrees(rollers.roller_angle(self))
         return vals
 
     def to_toml(self, resolved: bool = False) -> str:

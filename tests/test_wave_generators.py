@@ -216,7 +216,7 @@ def test_an_inconsistent_cam_axis_is_refused_naming_it(tmp_path):
     ({"shape": "cam", "bearing_section": -1.0}, "wave.bearing_section", "must be positive"),
     ({"shape": "cam", "bearing_section": 27.0}, "wave.bearing_section", "no cam keeps the neutral layer's length"),
     ({"shape": "cam", "bearing_section": 30.0}, "wave.bearing_section", "semi-major axis"),
-    ({"shape": "rollers"}, "wave.shape", "must be one of 'ellipse', 'cosine', 'cam'"),
+    ({"shape": "roller"}, "wave.shape", "must be one of 'ellipse', 'cosine', 'cam', 'rollers'"),
 ])
 def test_wave_refusals_name_the_key(changes, key, needle):
     changes = dict(changes)

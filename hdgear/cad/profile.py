@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import math
+
 import numpy as np
 
 from ..geometry.outline import mirror_s2
@@ -263,6 +265,8 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
     tol = d.export.spline_tol if tol is None else tol
     dv = d.derived
     wg = wave_generator(d)
+    if wg.contour_kind == "arcs":
+        return _arcs_profile(wg, tol, dv)
     offset = -(d.flexspline.d / 2.0 + d.resolved_values()["wave"]["bearing_section"])
     if wg.contour_kind == "ellipse":
         return _ellipse_profile(wg, offset, tol, dv)
@@ -283,6 +287,31 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
         if wg.contour_axes() is not None:
             report.update(zip(("cam_a", "cam_b"), wg.contour_axes()))
     return Profile(pieces, name="wave_generator", teeth=0, report=report)
+
+
+def _arcs_profile(wg, tol: float, dv) -> Profile:
+    """A contour of exact arcs and lines (the roller carrier: the rollers' circles and their common
+    tangents), counter-clockwise, nothing fitted."""
+    pieces = []
+    R = wg.roller_radius
+    for k, piece in enumerate(wg._hull()):
+        if piece[0] == "line":
+            pieces.append(Piece("line", np.asarray(piece[1], float), np.asarray(piece[2], float),
+                                label=wg.contour_label, tooth=k))
+        else:
+            _, c, t0, t1 = piece
+            c = np.asarray(c, float)
+            pieces.append(Piece("arc", c + R * np.array([math.cos(t0), math.sin(t0)]),
+                                c + R * np.array([math.cos(t1), math.sin(t1)]), center=c, radius=R, ccw=True,
+                                label="roller", tooth=k))
+    for p, q in zip(pieces, pieces[1:] + pieces[:1]):      # exact closure: each piece starts where one ends
+        object.__setattr__(q, "start", p.end)
+    return Profile(pieces, name="wave_generator", teeth=0,
+                   report={"kind": "exact arcs and lines", "quarters": [], "max_deviation_um": 0.0,
+                           "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3, "shape": wg.shape,
+                           "contour": wg.contour_kind, "rollers": wg.count, "roller_diameter": 2 * R,
+                           "roller_center_radius": wg.centre_radius,
+                           "roller_centres": [list(map(float, c)) for c in wg.centres()]})
 
 
 def _ellipse_profile(wg, offset: float, tol: float, dv) -> Profile:

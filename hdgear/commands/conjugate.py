@@ -47,6 +47,11 @@ def run(args) -> int:
         cam = design.cam_axes()
         if cam is not None:
             line += f"; cam_a = {cam[0]:.6f}, cam_b = {cam[1]:.6f} mm"
+        centre = design.roller_center_radius()
+        if centre is not None:
+            from ..geometry.rollers import roller_count, roller_diameter
+            line += (f"; {roller_count(design)} rollers of {roller_diameter(design):g} mm, centres "
+                     f"{centre:.6f} mm from the axis")
         out(line)
     out()
     out(f"{'curve':>5} {'arc':>8} {'region':>6} {'roots':>6} {'s from':>9} {'s to':>9} "

@@ -128,7 +128,7 @@ class Coning:
 
         The design section (and every section of a ring) gets the design itself back. For a cam
         wave generator the section's cam axes are derived again (the file's cam_a/cam_b describe
-        the design section's cam)."""
+        the design section's cam; so do the rollers' centre radius)."""
         w = float(self.w0_coef_at(z))
         if w == design.wave.w0_coef:
             return design
@@ -137,8 +137,8 @@ class Coning:
                               f"the section z = {z:g} mm lies on or past the diaphragm's plane, where the cup is "
                               "not deformed")
         changes = {"w0_coef": w}
-        if design.wave.shape == "cam":
-            changes.update(cam_a=None, cam_b=None)
+        from .wave import SHAPES
+        changes.update(dict.fromkeys(SHAPES[design.wave.shape].derived_keys))
         # the circular spline is the design's in every section: keep its tip and root circles (the
         # section's own derived clearances would put them about the section's own major axis)
         dv = design.derived

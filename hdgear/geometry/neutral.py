@@ -71,6 +71,9 @@ class Kinematics:
         return np.sqrt(rho * rho + rho1 * rho1)
 
     def _fit_series(self) -> None:
+        if self.curve.exact_arc_length:        # the shape knows its arc length (its integrand is not analytic)
+            self._c0 = self.curve.perimeter() / (2.0 * np.pi)
+            return
         n = 32
         while True:
             t = np.arange(n) * np.pi / n
@@ -95,6 +98,8 @@ class Kinematics:
     def phi1(self, phi) -> np.ndarray:
         """Undeformed angle φ1(φ) = (1/r_m)∫0^φ sqrt(rho² + rho'²) dφ (eq. 6)."""
         phi = np.asarray(phi, dtype=float)
+        if self.curve.exact_arc_length:
+            return self.curve.arc_length(phi) / self.r_m
         flat = phi.reshape(-1)
         series = (self._ck[:, None] / self._k2[:, None] * np.sin(self._k2[:, None] * flat)).sum(0)
         return ((self._c0 * flat + series) / self.r_m).reshape(phi.shape)

@@ -17,6 +17,9 @@ cosine       rho = r0 + w·cos 2φ, r0 + w = r_m + w0, r0 solved      the plug, 
 cam          the cam ellipse cam_a × cam_b offset outward by        the cam plate: the ellipse
              q = bearing_section + d/2, cam_b solved from           cam_a × cam_b itself (the
              4·cam_a·E(e) + 2π·q = 2π·r_m                           bearing is a bought part)
+rollers      the wall as an inextensible elastic ring on two or     the carrier: the rollers'
+             four point contacts (the exact elastica between        circles joined by their
+             rollers; :mod:`hdgear.geometry.rollers`)               common tangents
 ===========  =====================================================  ==========================
 
 To add a shape: one subclass of :class:`WaveGenerator` with ``shape``, ``axes`` (the
@@ -97,6 +100,13 @@ class WaveGenerator(ABC):
     """
 
     shape: ClassVar[str]
+    #: True for a shape that gives its own arc length s(φ) (:meth:`arc_length`); else the kinematics
+    #: expands the arc-length integrand in a cosine series, which converges at round-off only where
+    #: the neutral curve is analytic (the ellipse, the cosine, the cam's offset)
+    exact_arc_length: ClassVar[bool] = False
+    #: ``[wave]`` keys derived from w0 (written to a resolved design, checked if given): a transverse
+    #: section of a cup at its own w0 derives them again
+    derived_keys: ClassVar[tuple[str, ...]] = ()
     #: the part's label in profiles, DXF and CSV
     contour_label: ClassVar[str] = "plug"
     #: what the contour is exactly, for the CAD layer: "ellipse" (a conic, made exactly: contour_axes
@@ -136,6 +146,10 @@ class WaveGenerator(ABC):
     @abstractmethod
     def radius(self, phi, order: int = 2) -> list[np.ndarray]:
         """rho and its first ``order`` derivatives with respect to φ (rad), each shaped like ``phi``, mm."""
+
+    def arc_length(self, phi) -> np.ndarray:
+        """The neutral curve's arc length from the major axis to φ, mm (for ``exact_arc_length`` shapes)."""
+        raise NotImplementedError(f"the {self.shape} wave generator has no closed arc length")
 
     def log_slope(self, phi) -> tuple[np.ndarray, np.ndarray]:
         """q = rho'/rho and dq/dφ (for the normal deviation mu of eq. 5)."""
@@ -417,6 +431,7 @@ class CamWave(WaveGenerator):
     r_m: float = float("nan")
 
     shape: ClassVar[str] = "cam"
+    derived_keys: ClassVar[tuple[str, ...]] = ("cam_a", "cam_b")
     contour_label: ClassVar[str] = "cam"
     contour_kind: ClassVar[str] = "ellipse"
 
@@ -552,6 +567,8 @@ class CamWave(WaveGenerator):
 
 #: Every wave-generator shape by its ``[wave] shape`` name.
 SHAPES: dict[str, type[WaveGenerator]] = {cls.shape: cls for cls in (EllipseWave, CosineWave, CamWave)}
+
+from . import rollers  # noqa: E402,F401  (it builds on WaveGenerator above and registers "rollers" in SHAPES)
 
 
 def wave_generator(design: "Design") -> WaveGenerator:

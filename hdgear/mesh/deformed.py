@@ -81,9 +81,9 @@ def _neutral_kinematics(design, w0_coef: float):
         return Kinematics(design)
     wave = copy.copy(design.wave)
     object.__setattr__(wave, "w0_coef", float(w0_coef))
-    if design.wave.shape == "cam":
-        object.__setattr__(wave, "cam_a", None)
-        object.__setattr__(wave, "cam_b", None)
+    from ..geometry.wave import SHAPES
+    for key in SHAPES[design.wave.shape].derived_keys:       # derived from w0 (the cam's axes ...)
+        object.__setattr__(wave, key, None)
     d = object.__new__(Design)
     for f in fields(Design):
         object.__setattr__(d, f.name, getattr(design, f.name))

@@ -418,7 +418,7 @@ def _gear_data(data: dict, design: dict, inspection: dict | None, volumes: dict 
         _count(csd["bolt_count"], "holes") if csd.get("bolt_count") is not None else "")
     add("wave generator", "deformed neutral curve, major axis 2a", r("a"))
     add("wave generator", "deformed neutral curve, minor axis 2b", r("b"))
-    part = "cam" if wvd.get("shape") == "cam" else "plug"
+    part = {"cam": "cam", "rollers": "roller carrier"}.get(wvd.get("shape"), "plug")
     add("wave generator", f"{part} bore diameter", wvd.get("bore_diameter"))
     if drows:
         out.append("<h3>Diameters</h3>")
