@@ -454,8 +454,11 @@ def check_body(body: DeformedBody, undeformed, field: DeformationField, section_
     if section_z is None:
         lv = np.unique(np.round(V0[:, 2], 6))
         section_z = (lv[:-1, None] + np.array([0.25, 0.5, 0.75])[None] * np.diff(lv)[:, None]).ravel()
+    V1 = np.asarray(m.vertices)
+    Z = V1[F0, 2]
+    lo, hi = Z.min(axis=1), Z.max(axis=1)
     crossing = sum(_fold(seg) > FOLD_TOL
-                   for seg in (_section(np.asarray(m.vertices), F0, float(z)) for z in section_z) if len(seg))
+                   for seg in (_section(V1, F0[(lo < z) & (hi > z)], float(z)) for z in section_z) if len(seg))
     return BodyCheck(status=body.manifold.status().name, watertight=bool(m.is_watertight),
                      winding_consistent=bool(m.is_winding_consistent), genus=int(body.manifold.genus()),
                      volume=body.volume, volume_change=body.volume / vol0 - 1.0,
@@ -472,9 +475,13 @@ def _fold(seg: np.ndarray) -> float:
     """How far the crossing edges of a section (n, 2, 2) cross: for each crossing pair the smallest distance
     of an end point of one to the other; the largest over the pairs (0: nothing crosses)."""
     import shapely
-    lines = shapely.linestrings(seg)
-    if shapely.is_simple(shapely.multilinestrings(lines)):
+    n = len(seg)
+    # one MultiLineString straight from the coordinates (a fifth of the cost of n LineStrings first)
+    whole = shapely.from_ragged_array(shapely.GeometryType.MULTILINESTRING, seg.reshape(-1, 2),
+                                      (np.arange(0, 2 * n + 1, 2), np.array([0, n])))[0]
+    if shapely.is_simple(whole):
         return 0.0
+    lines = shapely.linestrings(seg)
     a, b = shapely.STRtree(lines).query(lines, predicate="crosses")
     if a.size == 0:
         return float("inf")                     # not simple, but no two edges cross: a repeated edge
