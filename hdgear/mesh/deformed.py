@@ -179,7 +179,6 @@ class DeformationField:
         ea = CR - neutral_offset(kin, theta, self.y_root, ends[0])[0]
         eb = CL[nxt] - neutral_offset(kin, theta, self.y_root, ends[1])[0]
         region, r = c["region"], c["r"]
-        N = len(r)
         land, u, i, v = c["land"], c["u"], c["i"], c["v"]
         # the neutral angle of every point: linear in u over a land, linear in v between a tooth's land ends
         prev = (i - 1) % self.z_flex
@@ -189,6 +188,19 @@ class DeformationField:
         ph = np.where(region == 2, ends[0][land] + u * (ends[1][land] - ends[0][land]),
                       left_end + v * (ends[0][i] - left_end))
         rho = kin.curve.radius(ph, order=0)[0]
+        # a point of a tooth (region 0) moves with its tooth's frame; only the others need the shell below
+        rigid = region == 0
+        X = np.empty((len(r), 2))
+        X[rigid] = rig(i[rigid], c["local"][rigid])
+        soft = ~rigid
+        if soft.any():
+            X[soft] = self._shell(kin, theta, ph[soft], rho[soft], r[soft], region[soft], land[soft], u[soft],
+                                  i[soft], c["beta"][soft], ea, eb, t, n, nxt, rig)
+        return X, rho - self.r_m
+
+    def _shell(self, kin, theta, ph, rho, r, region, land, u, i, beta, ea, eb, t, n, nxt, rig) -> np.ndarray:
+        """The deformed xy of the points off the teeth: the wall's shell, blended into the lands and the
+        teeth's roots."""
         q, _ = kin.curve.log_slope(ph)
         mu = -np.arctan(q)
         base = rho[:, None] * np.stack([np.cos(theta + ph), np.sin(theta + ph)], -1)
@@ -198,7 +210,7 @@ class DeformationField:
         shell = base + h[:, None] * nrm
         # where the root circle r_C goes: the 2D land, or the rigid tooth
         on_land = base + self.y_root * nrm + (1.0 - u)[:, None] * ea[land] + u[:, None] * eb[land]
-        pc = np.stack([self.r_C * np.sin(c["beta"]), self.r_C * np.cos(c["beta"]) - self.r_m], -1)
+        pc = np.stack([self.r_C * np.sin(beta), self.r_C * np.cos(beta) - self.r_m], -1)
         on_tooth = rig(i, pc)
         target = np.where((region == 2)[:, None], on_land, on_tooth)
         s = np.clip((r - self.r_i) / (self.r_C - self.r_i), 0.0, 1.0)
@@ -211,9 +223,7 @@ class DeformationField:
             j, uu = land[up], u[up][:, None]
             out_dir = (1.0 - uu) * (sb * t[j] + cb * n[j]) + uu * (-sb * t[nxt[j]] + cb * n[nxt[j]])
             X[up] = on_land[up] + (r[up] - self.r_C)[:, None] * out_dir
-        rigid = region == 0
-        X[rigid] = rig(i[rigid], c["local"][rigid])
-        return X, rho - self.r_m
+        return X
 
     # ------------------------------------------------------------------ the field
     def __call__(self, points: np.ndarray, theta: float, tilt: bool = True) -> np.ndarray:
