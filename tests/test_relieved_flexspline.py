@@ -201,7 +201,9 @@ def test_stl_follows_the_relief_law_within_its_chord_tolerance(relieved):
     """Every vertex, edge midpoint and centroid of the STL's flank and tip triangles lies within
     stl_linear + spline_tol of the relieved tooth at its own height (tooth_at). Before the flank faces
     were split at the relief sections, OCC spanned each face width with single triangles: 66 µm off
-    the law mid-face on this design; split but meshed without surface-deflection control, 6 µm."""
+    the law mid-face on this design; split but meshed without surface-deflection control, 6 µm. The triangle
+    count is held too: with the mesher's interior angle criterion on, deep reliefs exploded (3.2 million
+    triangles on a 274-tooth cup); here it is 42,782 (47,800 with the criterion)."""
     import trimesh
     sol, relief, _, _, out, _ = relieved
     ex = sol.design.export
@@ -224,6 +226,7 @@ def test_stl_follows_the_relief_law_within_its_chord_tolerance(relieved):
         d = _to_polyline(_to_tooth_frame(P[at, :2], sol.design.gear.z_flex, sol.kinematics.r_m), tooth)
         worst = max(worst, float(d.max()))
     assert worst <= ex.stl_linear + ex.spline_tol + 1e-6, f"STL {worst * 1e3:.2f} µm from the relief law"
+    assert len(m.faces) < 46_000, f"{len(m.faces)} triangles: is the interior angle criterion back on?"
 
 
 # ------------------------------------------------------------------------------------- no relief: a prism

@@ -178,8 +178,8 @@ def mesh(part: Part, linear: float, angular_deg: float) -> int:
     ruled along Z: they are ruled only between relief sections, and twist between them. Split at
     the sections (:class:`~hdgear.cad.rim.RelievedRim`) but meshed without the control, the
     triangles that cross a strip diagonally left its STL up to 6 µm from the relief law on the
-    coarse test design (2 µm chords); with it, 1.8 µm, for 35 % more triangles. So the control
-    is on for a part with relieved faces.
+    coarse test design (2 µm chords); with it, 1.8 µm. So the control is on for a part with
+    relieved faces, its interior angle criterion off (below).
     """
     from OCP.BRep import BRep_Tool
     from OCP.IMeshTools import IMeshTools_Parameters
@@ -190,7 +190,13 @@ def mesh(part: Part, linear: float, angular_deg: float) -> int:
     params.Deflection = float(linear)
     params.Angle = math.radians(angular_deg)
     params.InParallel = True
-    params.ControlSurfaceDeflection = "relieved" in part.report
+    relieved = "relieved" in part.report
+    params.ControlSurfaceDeflection = relieved
+    if relieved:
+        # the interior angular criterion cannot be met across the kinks inside a relieved flank face (a
+        # polygon surface is C0 at every knot): left on, it refined one 274-tooth cup to 3.2 million
+        # triangles (a 16-minute build); off, 0.74 million. The chord deflection still bounds every triangle
+        params.AngleInterior = math.pi
     m = BRepMesh_IncrementalMesh(part.shape, params)
     if not m.IsDone():
         raise KernelError(f"{part.name}: OCC's mesher failed; try a larger export.stl_linear")
