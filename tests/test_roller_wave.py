@@ -24,7 +24,7 @@ from hdgear.errors import DesignError
 from hdgear.geometry.neutral import Kinematics
 from hdgear.geometry.wave import wave_generator
 from hdgear.solution import solve
-from test_circular_spline import _swept_teeth, _worst_outside
+import test_wave_generators
 from test_wave_generators import coarse, run_cli
 
 pytestmark = pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
@@ -147,27 +147,19 @@ def test_roller_refusals_name_the_key(changes, key, needle):
 
 # ------------------------------------------------------------------------------------ the battery
 @pytest.fixture(scope="module", params=list(VARIANTS))
-def roller_solution(request):
+def coarse_solution(request):
+    """The rollers' solutions, under the fixture name the shared battery tests of test_wave_generators take."""
     return solve(rollers(request.param))
 
 
-def test_envelope_roots_are_at_round_off(roller_solution):
-    sol = roller_solution
-    assert sol.domain.branches
-    for b in sol.domain.branches:
-        assert np.abs(b.residual).max() <= 1e-11
-        assert np.abs(sol.envelope.f(b.s, b.phi)).max() <= 1e-11
+# the battery every wave generator passes, collected here against the rollers' coarse_solution:
+# envelope roots at round-off, the tooth space holding the swept flexspline tooth to 1 µm
+test_envelope_roots_are_at_round_off = test_wave_generators.test_envelope_roots_are_at_round_off
+test_tooth_space_contains_the_swept_flexspline_tooth = \
+    test_wave_generators.test_tooth_space_contains_the_swept_flexspline_tooth
 
 
-def test_tooth_space_contains_the_swept_flexspline_tooth(roller_solution):
-    sol = roller_solution
-    bore = shapely.Polygon(sol.circular_spline_outline(per_mm=1000).polygon(max_chord=0.002))
-    assert bore.is_valid
-    worst = _worst_outside(bore, _swept_teeth(sol, np.radians(np.linspace(-89.0, 89.0, 1781))))
-    assert worst < 1e-3, f"flexspline tooth leaves the tooth space by {worst * 1e3:.3f} µm"
-
-
-def test_carrier_is_a_valid_solid_with_its_exact_volume_watertight_stl_and_closed_dxf(roller_solution, tmp_path):
+def test_carrier_is_a_valid_solid_with_its_exact_volume_watertight_stl_and_closed_dxf(coarse_solution, tmp_path):
     import ezdxf
     import trimesh
     from OCP.BRepCheck import BRepCheck_Analyzer
@@ -178,7 +170,7 @@ def test_carrier_is_a_valid_solid_with_its_exact_volume_watertight_stl_and_close
 
     from hdgear.cad.export import _dxf_circles, dxf_outline, exact_curves, write_dxf, write_step, write_stl
     from hdgear.cad.parts import wave_generator_solid
-    sol = roller_solution
+    sol = coarse_solution
     d = sol.design
     g = wave_generator(d)
     part = wave_generator_solid(sol)

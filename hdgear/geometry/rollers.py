@@ -52,7 +52,7 @@ from .wave import SHAPES, WaveGenerator
 if TYPE_CHECKING:
     from ..design import Design
 
-__all__ = ["RollerWave", "ring_on_rollers", "linear_ring_deflection"]
+__all__ = ["RollerWave", "ring_on_rollers"]
 
 #: ODE tolerances and the closure tolerance of the shooting (mm, rad).
 RTOL, ATOL = 1e-13, 1e-14
@@ -128,15 +128,6 @@ def _shoot(x, r_m, a, Rn, count, beta, dense=False):
     end = B.y[:, -1]
     res = np.array([end[1] - math.pi, end[3] - half * r_m, math.atan2(centre[1], centre[0]) - beta])
     return res, (A, B), phi_c, float(np.hypot(*centre))
-
-
-def linear_ring_deflection(phi, w0: float, beta: float, terms: int = 4000) -> np.ndarray:
-    """The classical small-deflection answer: an inextensible ring under equal radial point loads at
-    ±β and π ± β, scaled to w(0) = w0: w ∝ Σ_{n = 2, 4, …} cos nβ · cos nφ / (n² − 1)²."""
-    n = np.arange(2, 2 * terms + 1, 2, dtype=float)
-    c = np.cos(n * beta) / (n * n - 1.0) ** 2
-    phi = np.asarray(phi, float)
-    return w0 * (np.cos(np.multiply.outer(phi, n)) @ c) / c.sum()
 
 
 def _fit_piece(span, phi0, phi1, row: int):
