@@ -52,7 +52,7 @@ def test_flank_clearance_matches_an_independent_polygon_distance(setup):
     given a point every 5 µm."""
     asm, eng, st, c = setup
     segs = [s for s in asm.cs.circular_spline_outline(asm.cs_per_mm).segments if s.label != "root-land"]
-    parts = [s.arc_points(0.005) if s.kind == "arc" else s.points for s in segs]
+    parts = [s.polyline(0.005) if s.kind == "arc" else s.points for s in segs]
     for i in (3, 10, 20, 30, 60):
         n = st.axis[i]
         t = np.array([-n[1], n[0]])

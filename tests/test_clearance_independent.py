@@ -72,7 +72,7 @@ class Independent:
         # the bore: its flanks as the outline samples them, its tip and root lands (exact arcs, which
         # the outline carries as five points each) with a point every 5 µm
         segs = asm.cs.circular_spline_outline(asm.cs_per_mm).segments
-        parts = [s.arc_points(0.005) if s.kind == "arc" else s.points for s in segs]
+        parts = [s.polyline(0.005) if s.kind == "arc" else s.points for s in segs]
         self.cs = np.concatenate([P[:-1] for P in parts])
         self.on_root = np.concatenate([np.full(len(P) - 1, s.label == "root-land") for s, P in zip(segs, parts)])
         cs_ang = np.arctan2(self.cs[:, 1], self.cs[:, 0])

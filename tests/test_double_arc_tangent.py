@@ -23,7 +23,7 @@ import pytest
 from hdgear.design import Design, default_design
 from hdgear.errors import DesignError
 from hdgear.geometry.double_arc_tangent import LINE_SAG, DoubleArcTangentTooth
-from hdgear.geometry.tooth import DoubleArcTooth, tooth_form
+from hdgear.geometry.tooth import DoubleArcTooth, is_convex, tooth_form
 from hdgear.solution import solve
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -73,7 +73,7 @@ def test_a_zero_length_line_is_the_double_arc(changes):
     assert dat.arc_deviation == 0.0 and [a.label for a in dat.flank_arcs()] == ["convex", "concave"]
     for a, b in zip(da.flank_arcs(), dat.flank_arcs()):
         assert np.abs(np.subtract(a.center, b.center)).max() < 1e-12
-        assert abs(a.radius - b.radius) + abs(a.start - b.start) + abs(a.end - b.end) < 1e-12
+        assert abs(a.radius - b.radius) + abs(a.a0 - b.a0) + abs(a.a1 - b.a1) < 1e-12
     assert [sp.name for sp in dat.spans()] == ["convex", "concave"]
 
 
@@ -150,17 +150,17 @@ def test_the_arcs_are_exact_and_the_line_is_an_arc_within_its_sag():
     tooth = tooth_form(dat_design())
     arcs = tooth.flank_arcs()
     assert [a.label for a in arcs] == ["convex", "line", "concave"] and tooth.arc_deviation == LINE_SAG
-    ends = [(np.asarray(a.center) + a.radius * np.array([[math.cos(a.start), math.sin(a.start)],
-                                                        [math.cos(a.end), math.sin(a.end)]])) for a in arcs]
+    ends = [(np.asarray(a.center) + a.radius * np.array([[math.cos(a.a0), math.sin(a.a0)],
+                                                        [math.cos(a.a1), math.sin(a.a1)]])) for a in arcs]
     assert np.abs(ends[0][0] - tooth.A).max() < 1e-12 and np.abs(ends[-1][1] - tooth.C).max() < 1e-12
     for e0, e1 in zip(ends[:-1], ends[1:]):          # each arc ends where the next starts
         assert np.abs(e0[1] - e1[0]).max() < 1e-10
     line = arcs[1]
-    ang = np.linspace(line.start, line.end, 201)
+    ang = np.linspace(line.a0, line.a1, 201)
     P = np.asarray(line.center) + line.radius * np.stack([np.cos(ang), np.sin(ang)], -1)
     ref = Construction(dat_design())
     dist = ref.distance(P)
-    assert dist.max() <= LINE_SAG * (1 + 1e-6) and not line.convex    # bows into the tooth, never out
+    assert dist.max() <= LINE_SAG * (1 + 1e-6) and not is_convex(line)    # bows into the tooth, never out
 
 
 # ------------------------------------------------------------------ the conjugate circular spline

@@ -136,7 +136,7 @@ def exact_sector(sol, per_mm: float = 10000.0, chord: float = 5e-5):
     for seg in unit:
         X, T = oriented(seg)
         if seg.kind == "arc":
-            X = seg.arc_points(chord)
+            X = seg.polyline(chord)
         junctions.append((X[0], turn(prev_t, T[0])))
         parts.append(X)
         prev_t = T[-1]

@@ -69,7 +69,7 @@ def _cs_pins(sol, dp, spaces):
     for j in spaces:
         # this space and the two tip lands beside it, arcs on their circles at 0.5 µm chords
         segs = [s for s in out.segments if s.tooth == j or (s.tooth == (j - 1) % z and s.label == "tip-land")]
-        geom = shapely.MultiLineString([(s.arc_points(5e-4) if s.kind == "arc" else s.points) for s in segs])
+        geom = shapely.MultiLineString([(s.polyline(5e-4) if s.kind == "arc" else s.points) for s in segs])
         ang = 2 * math.pi * j / z
         u = np.array([math.cos(ang), math.sin(ang)])
         dist = lambda R: shapely.distance(geom, shapely.Point(*(R * u)))  # noqa: E731
@@ -87,7 +87,7 @@ def _fs_pins(sol, dp, spaces):
     centres = []
     for j in spaces:
         segs = [s for s in out.segments if s.tooth in (j, (j + 1) % z)]
-        geom = shapely.MultiLineString([(s.arc_points(5e-4) if s.kind == "arc" else s.points) for s in segs])
+        geom = shapely.MultiLineString([(s.polyline(5e-4) if s.kind == "arc" else s.points) for s in segs])
         ang = 2 * math.pi * (j + 0.5) / z
         u = np.array([math.cos(ang), math.sin(ang)])
         dist = lambda R: shapely.distance(geom, shapely.Point(*(R * u)))  # noqa: E731
@@ -226,7 +226,7 @@ def test_thickness_and_space_width_match_the_outlines(solution, data):
     assert cs.tooth_thickness_arc_mm + cs.space_width_arc_mm == pytest.approx(math.pi * cs.module_mm, abs=1e-12)
     out = solution.flexspline_outline()
     segs = [s for s in out.segments if s.tooth == 0 and s.label.startswith("flank") and s.center is not None]
-    pts = np.concatenate([s.arc_points(2e-4) for s in segs if s.points[:, 1].mean() > 0])
+    pts = np.concatenate([s.polyline(2e-4) for s in segs if s.points[:, 1].mean() > 0])
     r = fs.pitch_diameter_mm / 2
     th = _pitch_angle_on_polyline(pts, r)             # right flank of tooth 0, polar angle ccw from +X
     assert fs.tooth_thickness_arc_mm == pytest.approx(2 * r * th, abs=0.1 * UM)

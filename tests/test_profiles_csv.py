@@ -18,7 +18,7 @@ def reference_csv(path, solution, per_mm=200.0, max_chord=0.005) -> None:
         w.writerow(["part", "segment", "tooth", "label", "x_mm", "y_mm"])
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
             for k, seg in enumerate(outline.segments):
-                pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
+                pts = seg.points if seg.kind == "curve" else seg.polyline(max_chord)
                 for x, y in pts[:-1]:
                     w.writerow([outline.name, k, seg.tooth, seg.label, f"{x:.9f}", f"{y:.9f}"])
         d = solution.design

@@ -26,7 +26,7 @@ from hdgear.errors import DesignError
 from hdgear.geometry.circular_spline import CircularSplineFlank, FlankPiece
 from hdgear.geometry.gears import circular_spline_outline
 from hdgear.geometry.involute import InvoluteTooth
-from hdgear.geometry.tooth import DoubleArcTooth
+from hdgear.geometry.tooth import DoubleArcTooth, is_convex
 from hdgear.solution import solve
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -172,11 +172,11 @@ def test_the_arc_spline_stays_within_a_nanometre_of_the_involute(involute):
     worst = 0.0
     arcs = tooth.flank_arcs()
     for a, b in zip(arcs, arcs[1:]):                     # the chain is continuous and tangent
-        end = np.asarray(a.center) + a.radius * np.array([math.cos(a.end), math.sin(a.end)])
-        start = np.asarray(b.center) + b.radius * np.array([math.cos(b.start), math.sin(b.start)])
+        end = np.asarray(a.center) + a.radius * np.array([math.cos(a.a1), math.sin(a.a1)])
+        start = np.asarray(b.center) + b.radius * np.array([math.cos(b.a0), math.sin(b.a0)])
         assert np.linalg.norm(end - start) < 1e-12
     for a in arcs:
-        ang = np.linspace(a.start, a.end, 50)
+        ang = np.linspace(a.a0, a.a1, 50)
         pts = np.asarray(a.center) + a.radius * np.stack([np.cos(ang), np.sin(ang)], -1)
         worst = max(worst, float(_distance_to_polyline(pts, exact).max()))
     assert worst < 1.5e-6                  # the 1 nm fit, and the dense polyline's sag (below 1 pm)
@@ -286,8 +286,9 @@ def test_the_double_arc_implements_the_interface_unchanged(solution):
     assert isinstance(tooth, DoubleArcTooth) and tooth.arc_deviation == 0.0
     (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = tooth.arcs()
     convex, concave = tooth.flank_arcs()
-    assert (convex.center, convex.radius, convex.start, convex.end) == (ca, ra, a_A, a_B)
-    assert (concave.center, concave.radius, concave.start, concave.end) == (cf, rf, f_B, f_C)
+    assert (tuple(convex.center), convex.radius, convex.a0, convex.a1) == (ca, ra, a_A, a_B)
+    assert (tuple(concave.center), concave.radius, concave.a0, concave.a1) == (cf, rf, f_B, f_C)
+    assert is_convex(convex) and not is_convex(concave)
     assert [(sp.s0, sp.s1) for sp in tooth.spans()] == [(0.0, tooth.l1), (tooth.l1, tooth.l2)]
 
 

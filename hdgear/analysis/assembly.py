@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..geometry.gears import deformed_root_land_points, flexspline_tooth_segments
-from ..geometry.outline import Segment
+from ..geometry.curves import Arc
 from ..solution import Solution
 from ..tolerances import TOLERANCES
 
@@ -47,9 +47,9 @@ def mesh_period(z_circ: int) -> float:
     return 2.0 * np.pi / z_circ
 
 
-def densify_arc(seg: Segment, sag: float) -> np.ndarray:
+def densify_arc(seg: Arc, sag: float) -> np.ndarray:
     """Points of an arc segment, first to last, chords no longer than the sag allows."""
-    return seg.arc_points(chord_for_sag(seg.radius, sag))
+    return seg.polyline(chord_for_sag(seg.radius, sag))
 
 
 @dataclass(frozen=True)
@@ -249,7 +249,7 @@ class Assembly:
         if seg.kind != "arc":
             return seg.points
         chord = chord_for_sag(seg.radius, self.sag)
-        return seg.arc_points(chord if max_chord is None else min(chord, max_chord))
+        return seg.polyline(chord if max_chord is None else min(chord, max_chord))
 
     @cached_property
     def cs_window(self) -> tuple[np.ndarray, np.ndarray]:

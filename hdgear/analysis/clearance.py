@@ -62,6 +62,7 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry.tooth import is_convex
 from .assembly import Assembly, AssembledState
 
 __all__ = ["ToothClearance", "ClearanceEngine"]
@@ -136,7 +137,7 @@ class ClearanceEngine:
         # side: 0 left flank, 1 tip, 2 right flank; for the double arc: left concave, left convex,
         # tip land, right convex, right concave
         sweep = [a.high - a.low for a in flank]
-        inside = [1.0 if a.convex else -1.0 for a in flank]
+        inside = [1.0 if is_convex(a) else -1.0 for a in flank]
         self.arcs = np.array(
             [(-a.center[0], a.center[1], a.radius, np.pi - a.high, w, sgn, 0)
              for a, w, sgn in zip(flank[::-1], sweep[::-1], inside[::-1])]

@@ -103,6 +103,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import SolverError
+from ..geometry.tooth import is_convex
 from ..fileio import atomic_text
 
 __all__ = ["PinMeasurement", "GearInspection", "InspectionData", "pin_circular_spline",
@@ -464,7 +465,7 @@ class _FSTooth:
         # right flank, A → C: for the double arc the convex arc's angles [δ, α_a] about its centre,
         # the concave arc's [π + δ, π + α_f]; another form's arcs as it gives them (fitted, for the involute)
         self.arcs = [(f"{a.label} arc", np.asarray(a.center, float), float(a.radius), float(a.low), float(a.high),
-                      +1 if a.convex else -1) for a in tooth.flank_arcs()]
+                      +1 if is_convex(a) else -1) for a in tooth.flank_arcs()]
         self.A, self.C = np.asarray(tooth.A, float), np.asarray(tooth.C, float)
         self.r_tip = float(np.linalg.norm(self.A - self.G))
         self.r_root = float(np.linalg.norm(self.C - self.G))

@@ -257,7 +257,7 @@ def _dxf_profile(msp, profile: Profile, layer: str) -> None:
             msp.add_ellipse((*map(float, piece.center), 0.0), major_axis=major, ratio=ratio,
                             start_param=t0 + shift, end_param=t1 + shift, dxfattribs=attribs)
             continue
-        fc = piece.curve
+        fc = piece
         msp.add_open_spline([tuple(p) for p in fc.poles], degree=fc.degree, knots=list(fc.knots),
                             dxfattribs=attribs)
     flush()
@@ -286,7 +286,7 @@ def exact_curves(solution, name: str) -> list:
         for piece in flank.pieces:
             if piece.kind == "radial":
                 continue
-            label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
+            label = piece.label
 
             def evaluate(t, piece=piece):
                 X, T = flank.evaluate_piece(piece, t)
@@ -538,7 +538,7 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     def blocks():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
             for k, seg in enumerate(outline.segments):
-                pts = seg.points if seg.kind == "curve" else seg.arc_points(max_chord)
+                pts = seg.points if seg.kind == "curve" else seg.polyline(max_chord)
                 yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
         wg = wave_generator(d)

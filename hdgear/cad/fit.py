@@ -1,7 +1,7 @@
 """Least-squares B-spline fits of exact curves, with the deviation measured, not assumed.
 
 This module is numpy/scipy only (no kernel): :mod:`hdgear.cad.wires` turns its
-:class:`FittedCurve` into OCC curves. A fit is a clamped B-spline of degree
+:class:`~hdgear.geometry.curves.Spline` (:data:`FittedCurve`) into OCC curves. A fit is a clamped B-spline of degree
 ``degree`` with uniform interior knots whose end points are the exact end points
 and whose end tangents are the exact end tangents (so pieces that meet
 tangentially still do after fitting). Parameters are chord-length to start and
@@ -16,13 +16,13 @@ fitted curve, found by Newton's method) is at most the tolerance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 from scipy.interpolate import BSpline
 
 from ..errors import KernelError
+from ..geometry.curves import Spline
 
 __all__ = ["FittedCurve", "fit_curve", "foot_distances"]
 
@@ -30,47 +30,8 @@ __all__ = ["FittedCurve", "fit_curve", "foot_distances"]
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
-@dataclass(frozen=True)
-class FittedCurve:
-    """A clamped planar B-spline (gear frame, mm) and its measured deviation.
-
-    Attributes
-    ----------
-    poles : ndarray, shape (n, 2)
-    knots : ndarray, shape (n + degree + 1,)
-        Full (clamped) knot vector on [0, 1].
-    degree : int
-    deviation : float
-        Largest distance from the exact curve to this B-spline, mm, measured on
-        ``samples`` exact points.
-    samples : int
-    """
-
-    poles: np.ndarray
-    knots: np.ndarray
-    degree: int
-    deviation: float
-    samples: int
-
-    @property
-    def spline(self) -> BSpline:
-        return BSpline(self.knots, self.poles, self.degree)
-
-    def transformed(self, R: np.ndarray, t: np.ndarray | None = None) -> "FittedCurve":
-        """The same fit under x → R·x + t (a rotation or a mirror: the deviation is unchanged)."""
-        p = self.poles @ np.asarray(R).T
-        if t is not None:
-            p = p + t
-        return FittedCurve(p, self.knots, self.degree, self.deviation, self.samples)
-
-    def reversed(self) -> "FittedCurve":
-        return FittedCurve(self.poles[::-1].copy(), (1.0 - self.knots[::-1]).copy(), self.degree,
-                           self.deviation, self.samples)
-
-    def distinct_knots(self) -> tuple[np.ndarray, np.ndarray]:
-        """(knot values, multiplicities) as OCC wants them."""
-        k, m = np.unique(np.round(self.knots, 15), return_counts=True)
-        return k, m
+#: a fit is a clamped B-spline of hdgear's curve model, carrying the deviation it was measured to
+FittedCurve = Spline
 
 
 def _knots(n_poles: int, degree: int) -> np.ndarray:

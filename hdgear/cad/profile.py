@@ -26,115 +26,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import math
-
 import numpy as np
 
+from ..geometry.curves import Arc, Curve, EllipseArc, Line, chain, rotation
 from ..geometry.outline import mirror_s2
 from ..geometry.wave import ellipse_offset_points as ellipse_offset
 from ..geometry.wave import wave_generator
-from .fit import FittedCurve, fit_curve
+from .fit import fit_curve
 
 __all__ = ["Piece", "Profile", "circular_spline_profile", "flexspline_profile", "wave_generator_profile",
            "ellipse_offset"]
 
 
-@dataclass(frozen=True)
-class Piece:
-    """One edge of a profile.
-
-    Attributes
-    ----------
-    kind : ``"bspline"``, ``"arc"``, ``"line"`` or ``"ellipse"``
-    start, end : ndarray (2,), mm
-    curve : FittedCurve for a B-spline
-    center, radius, ccw : the circle of an arc and its sense of travel
-    axes : (semi-axis along X, semi-axis along Y) of an elliptical arc about ``center``, mm
-    label : what the piece is (``"flank:envelope3"``, ``"tip-land"``, …)
-    tooth : tooth or tooth-space index, -1 if none
-    """
-
-    kind: str
-    start: np.ndarray
-    end: np.ndarray
-    curve: FittedCurve | None = None
-    center: np.ndarray | None = None
-    radius: float | None = None
-    ccw: bool = True
-    label: str = ""
-    tooth: int = -1
-    axes: tuple[float, float] | None = None
-
-    def transformed(self, R: np.ndarray, tooth: int | None = None) -> "Piece":
-        """Under the linear map R (rotation, or a mirror, which flips an arc's sense)."""
-        flip = np.linalg.det(R) < 0
-        if self.kind == "ellipse" and not np.allclose(np.abs(R), np.eye(2), rtol=0.0, atol=1e-15):
-            raise ValueError("an elliptical piece keeps its axes on X and Y: only mirrors in the axes apply")
-        return replace(self, start=R @ self.start, end=R @ self.end,
-                       curve=None if self.curve is None else self.curve.transformed(R),
-                       center=None if self.center is None else R @ self.center,
-                       ccw=(not self.ccw) if flip else self.ccw,
-                       tooth=self.tooth if tooth is None else tooth)
-
-    def reversed(self) -> "Piece":
-        return replace(self, start=self.end, end=self.start,
-                       curve=None if self.curve is None else self.curve.reversed(), ccw=not self.ccw)
-
-    def param(self, p) -> float:
-        """The ellipse parameter t of a point p = center + (a cos t, b sin t) of an elliptical piece."""
-        a, b = self.axes
-        return float(np.arctan2((p[1] - self.center[1]) / b, (p[0] - self.center[0]) / a))
-
-    @property
-    def sweep(self) -> float:
-        """Signed angle of an arc (of the ellipse parameter for an elliptical piece), rad."""
-        if self.kind == "ellipse":
-            a0, a1 = self.param(self.start), self.param(self.end)
-        else:
-            a0 = np.arctan2(*(self.start - self.center)[::-1])
-            a1 = np.arctan2(*(self.end - self.center)[::-1])
-        d = (a1 - a0) % (2.0 * np.pi)
-        if d == 0.0:
-            d = 2.0 * np.pi
-        return d if self.ccw else d - 2.0 * np.pi
-
-    def midpoint(self) -> np.ndarray:
-        if self.kind == "arc":
-            a0 = np.arctan2(*(self.start - self.center)[::-1]) + 0.5 * self.sweep
-            return self.center + self.radius * np.array([np.cos(a0), np.sin(a0)])
-        return self.sample(3)[1]
-
-    def sample(self, n: int) -> np.ndarray:
-        """n points from start to end (exact for arcs and lines; on the fitted spline otherwise)."""
-        u = np.linspace(0.0, 1.0, n)
-        if self.kind == "line":
-            return self.start + u[:, None] * (self.end - self.start)
-        if self.kind == "arc":
-            a0 = np.arctan2(*(self.start - self.center)[::-1])
-            a = a0 + u * self.sweep
-            p = self.center + self.radius * np.stack([np.cos(a), np.sin(a)], -1)
-            p[0], p[-1] = self.start, self.end
-            return p
-        if self.kind == "ellipse":
-            t = self.param(self.start) + u * self.sweep
-            p = self.center + np.stack([self.axes[0] * np.cos(t), self.axes[1] * np.sin(t)], -1)
-            p[0], p[-1] = self.start, self.end
-            return p
-        return self.curve.spline(u)
-
-    def start_tangent(self) -> np.ndarray:
-        """Unit tangent at the start, in the sense of travel (not for lines and arcs)."""
-        if self.kind == "ellipse":
-            t = self.param(self.start)
-            v = np.array([-self.axes[0] * np.sin(t), self.axes[1] * np.cos(t)]) * (1.0 if self.ccw else -1.0)
-        else:
-            v = self.curve.poles[1] - self.curve.poles[0]
-        return v / np.hypot(*v)
-
-    def length(self) -> float:
-        if self.kind == "arc":
-            return abs(self.sweep) * self.radius
-        return float(np.linalg.norm(np.diff(self.sample(200), axis=0), axis=1).sum())
+#: one edge of a profile: a curve of hdgear's one curve model (a line, an arc, an elliptical arc
+#: or a fitted B-spline; :mod:`hdgear.geometry.curves`)
+Piece = Curve
 
 
 @dataclass
@@ -160,14 +66,12 @@ class Profile:
         return float(np.linalg.norm(ends - starts, axis=1).max())
 
 
-def _arc(center, radius, start, end, ccw, label, tooth=-1) -> Piece:
-    return Piece("arc", np.asarray(start, float), np.asarray(end, float), center=np.asarray(center, float),
-                 radius=float(radius), ccw=bool(ccw), label=label, tooth=tooth)
+def _arc(center, radius, start, end, ccw, label, tooth=-1) -> Arc:
+    return Arc(np.asarray(center, float), float(radius), np.asarray(start, float), np.asarray(end, float),
+               bool(ccw), label=label, tooth=tooth)
 
 
-def _rot(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s], [s, c]])
+_rot = rotation
 
 
 def _polar(r: float, a: float) -> np.ndarray:
@@ -186,11 +90,11 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
     right: list[Piece] = []
     rows = []
     for piece in flank.pieces:
-        label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
+        label = piece.label
         ends, _ = flank.evaluate_piece(piece, [piece.t0, piece.t1])
         a, b = mirror_s2(ends[0]), mirror_s2(ends[1])
         if piece.kind == "radial":
-            right.append(Piece("line", a, b, label=label))
+            right.append(Line(a, b, label=label))
             rows.append({"label": label, "poles": 2, "deviation_um": 0.0})
             continue
 
@@ -200,11 +104,10 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
 
         fc = fit_curve(evaluate, piece.t0, piece.t1, tol, degree=degree)
         # the fit's end points are the exact ones; use them bit for bit
-        right.append(Piece("bspline", fc.poles[0].copy(), fc.poles[-1].copy(), curve=fc, label=label))
+        right.append(replace(fc, label=label))
         rows.append({"label": label, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3,
                      "check_points": fc.samples})
-    for p, q in zip(right[:-1], right[1:]):              # junctions: one point each
-        object.__setattr__(q, "start", p.end)
+    right = chain(right, closed=False)                   # junctions: one point each
     mirror = np.diag([1.0, -1.0])
     left = [p.transformed(mirror) for p in right]        # addendum → root, below the X axis
     pitch = 2.0 * np.pi / z
@@ -238,13 +141,10 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
 def flexspline_profile(solution) -> Profile:
     """The undeformed flexspline's toothed outer boundary: arcs only (six per tooth for the double arc)."""
     outline = solution.flexspline_outline()
-    pieces: list[Piece] = []
     for s in outline.segments:
         if s.kind != "arc":
             raise ValueError(f"undeformed flexspline segment {s.label} is not an arc")
-        pieces.append(_arc(s.center, s.radius, s.start, s.end, s.sweep > 0, s.label, s.tooth))
-    for p, q in zip(pieces, pieces[1:] + pieces[:1]):
-        object.__setattr__(q, "start", p.end)
+    pieces = chain([_arc(s.center, s.radius, s.start, s.end, s.ccw, s.label, s.tooth) for s in outline.segments])
     deviation = solution.tooth.arc_deviation
     kind = "exact arcs" if deviation == 0.0 else f"arcs ({solution.tooth.profile} flanks fitted by biarcs)"
     return Profile(pieces, name="flexspline", teeth=solution.design.gear.z_flex,
@@ -274,12 +174,9 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
     for q in range(4):
         t0, t1 = q * np.pi / 2.0, (q + 1) * np.pi / 2.0
         fc = fit_curve(wg.contour, t0, t1, tol, degree=degree, fit_samples=200, check_samples=4000)
-        pieces.append(Piece("bspline", fc.poles[0].copy(), fc.poles[-1].copy(), curve=fc,
-                            label=wg.contour_label, tooth=q))
+        pieces.append(replace(fc, label=wg.contour_label, tooth=q))
         rows.append({"quarter": q, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3})
-    # exact closure: the quarters meet on the axes at the exact contour points
-    for p, q in zip(pieces, pieces[1:] + pieces[:1]):
-        object.__setattr__(q, "start", p.end)
+    pieces = chain(pieces)            # exact closure: the quarters meet on the axes at the exact contour points
     report = {"quarters": rows, "max_deviation_um": max(r["deviation_um"] for r in rows),
               "offset_mm": offset, "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3}
     if wg.shape != "ellipse":                    # the ellipse's report stays as it was
@@ -292,20 +189,8 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
 def _arcs_profile(wg, tol: float, dv) -> Profile:
     """A contour of exact arcs and lines (the roller carrier: the rollers' circles and their common
     tangents), counter-clockwise, nothing fitted."""
-    pieces = []
+    pieces = wg.contour_curves()          # exact, chained: each piece starts where the one before ends
     R = wg.roller_radius
-    for k, piece in enumerate(wg._hull()):
-        if piece[0] == "line":
-            pieces.append(Piece("line", np.asarray(piece[1], float), np.asarray(piece[2], float),
-                                label=wg.contour_label, tooth=k))
-        else:
-            _, c, t0, t1 = piece
-            c = np.asarray(c, float)
-            pieces.append(Piece("arc", c + R * np.array([math.cos(t0), math.sin(t0)]),
-                                c + R * np.array([math.cos(t1), math.sin(t1)]), center=c, radius=R, ccw=True,
-                                label="roller", tooth=k))
-    for p, q in zip(pieces, pieces[1:] + pieces[:1]):      # exact closure: each piece starts where one ends
-        object.__setattr__(q, "start", p.end)
     return Profile(pieces, name="wave_generator", teeth=0,
                    report={"kind": "exact arcs and lines", "quarters": [], "max_deviation_um": 0.0,
                            "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3, "shape": wg.shape,
@@ -318,8 +203,8 @@ def _ellipse_profile(wg, offset: float, tol: float, dv) -> Profile:
     """A contour that is an ellipse (the cam) as four exact elliptical quarters, nothing fitted."""
     a, b = wg.contour_axes()
     corners = [np.array([a, 0.0]), np.array([0.0, b]), np.array([-a, 0.0]), np.array([0.0, -b])]
-    pieces = [Piece("ellipse", corners[q], corners[(q + 1) % 4], center=np.zeros(2), axes=(a, b),
-                    label=wg.contour_label, tooth=q) for q in range(4)]
+    pieces = [EllipseArc(np.zeros(2), (a, b), corners[q], corners[(q + 1) % 4], True,
+                         label=wg.contour_label, tooth=q) for q in range(4)]
     rows = [{"quarter": q, "poles": 0, "deviation_um": 0.0} for q in range(4)]
     return Profile(pieces, name="wave_generator", teeth=0,
                    report={"kind": "exact ellipse", "quarters": rows, "max_deviation_um": 0.0,

@@ -81,7 +81,7 @@ def piece_edge(piece: Piece, v0: TopoDS_Vertex, v1: TopoDS_Vertex, z: float = 0.
     if piece.kind == "arc":
         return circle_edge(piece.center, piece.radius, v0, v1, piece.ccw, z, what)
     if piece.kind == "bspline":
-        return _checked(BRepBuilderAPI_MakeEdge(bspline_curve(piece.curve, z), v0, v1, 0.0, 1.0), what)
+        return _checked(BRepBuilderAPI_MakeEdge(bspline_curve(piece, z), v0, v1, 0.0, 1.0), what)
     if piece.kind == "ellipse":
         return ellipse_edge(piece.center, piece.axes, v0, v1, piece.ccw, z, what)
     raise KernelError(f"unknown profile piece kind {piece.kind!r}")

@@ -47,6 +47,12 @@ class FlankPiece:
     psi: float = 0.0          # polar angle from Y2 of a radial piece, rad
     ends: tuple | None = None  # a bridge's two end points in S2 (parameter 0 → 1)
 
+    @property
+    def label(self) -> str:
+        """What the piece is, as the outlines, the profiles and the files name it: ``"flank:envelope3"``,
+        ``"flank:tip-path"``, ``"flank:radial"``, …"""
+        return f"flank:{self.kind}" + (f"{self.curve}" if self.kind == "envelope" else "")
+
 
 class CircularSplineFlank:
     """The exact right flank of one circular-spline tooth space, S2 (mm)."""

@@ -57,7 +57,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import DesignError
-from .tooth import FlankArc, FlankSpan, ToothForm
+from .curves import Line
+from .tooth import FlankArc, FlankSpan, ToothForm, flank_arc
 
 if TYPE_CHECKING:
     from ..design import Design
@@ -192,10 +193,16 @@ class DoubleArcTangentTooth(ToothForm):
         return tuple([FlankSpan("convex", 0.0, self.l1)] + line + [FlankSpan("concave", self.lc, self.l2)])
 
     # ------------------------------------------------------------------ the arcs
+    def flank_curves(self):
+        convex, *_, concave = self.flank_arcs()
+        if self.line_length <= 0.0:
+            return (convex, concave)
+        return (convex, Line(self.B1, self.B2, label="line"), concave)
+
     def flank_arcs(self) -> tuple[FlankArc, ...]:
         d = self.delta
-        convex = FlankArc((self.Xa, self.Ya), self.rho_a, self.alpha_a, d, True, "convex")
-        concave = FlankArc((self.Xf, self.Yf), self.rho_f, math.pi + d, math.pi + self.alpha_f, False, "concave")
+        convex = flank_arc((self.Xa, self.Ya), self.rho_a, self.alpha_a, d, "convex")
+        concave = flank_arc((self.Xf, self.Yf), self.rho_f, math.pi + d, math.pi + self.alpha_f, "concave")
         line = self._line_arc()
         return (convex, concave) if line is None else (convex, line, concave)
 
@@ -211,7 +218,7 @@ class DoubleArcTangentTooth(ToothForm):
         c = mid + (R - LINE_SAG) * n
         # seen from c, the arc's points lie toward −n (polar angle π + δ), B1 on the tip side
         a_mid = math.pi + self.delta
-        return FlankArc((float(c[0]), float(c[1])), R, a_mid - half, a_mid + half, False, "line")
+        return flank_arc(c, R, a_mid - half, a_mid + half, "line")
 
     @property
     def arc_deviation(self) -> float:

@@ -5,11 +5,14 @@ See :mod:`hdgear.geometry.outline` for the frame and the segment conventions.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .circular_spline import CircularSplineFlank
 from .neutral import Kinematics
-from .outline import Outline, Segment, arc_segment, mirror_s2, place
+from .curves import Arc, Curve, Samples, chain, place
+from .outline import Outline, arc_segment, mirror_s2
 from .tooth import ToothForm
 
 __all__ = ["circular_spline_outline", "flexspline_tooth_segments", "flexspline_outline",
@@ -17,18 +20,18 @@ __all__ = ["circular_spline_outline", "flexspline_tooth_segments", "flexspline_o
 
 
 # ------------------------------------------------------------------ circular spline
-def circular_spline_space(flank: CircularSplineFlank, per_mm: float = 1000.0) -> list[Segment]:
+def circular_spline_space(flank: CircularSplineFlank, per_mm: float = 1000.0) -> list[Curve]:
     """One tooth space on the +X axis: left flank up, root arc, right flank down (gear frame)."""
     right = []
     for piece, X, T in flank.sample(per_mm):
-        label = f"flank:{piece.kind}" + (f"{piece.curve}" if piece.kind == "envelope" else "")
+        label = piece.label
         # every flank piece, the straight radial one included, is a sampled 'curve'
-        right.append(Segment("curve", mirror_s2(X), mirror_s2(T), label))
-    left = [Segment(s.kind, s.points * [1.0, -1.0], s.tangents * [1.0, -1.0], s.label) for s in right]
+        right.append(Samples(mirror_s2(X), mirror_s2(T), label=label))
+    left = [s.transformed(np.diag([1.0, -1.0])) for s in right]
     psi_ded = flank.psi_ded
     root = arc_segment((0.0, 0.0), flank.r_ded, -psi_ded, psi_ded, n=5, label="root-land")
     # snap the root arc's ends onto the flank ends (identical up to round-off)
-    root.points[0], root.points[-1] = left[-1].end, right[-1].end
+    root = root.with_ends(left[-1].end, right[-1].end)
     down = [s.reversed() for s in reversed(right)]
     return left + [root] + down
 
@@ -38,27 +41,23 @@ def circular_spline_outline(flank: CircularSplineFlank, z_circ: int, per_mm: flo
     unit = circular_spline_space(flank, per_mm)
     pitch = 2.0 * np.pi / z_circ
     psi_add = flank.psi_add
-    segs: list[Segment] = []
+    segs: list[Curve] = []
     for j in range(z_circ):
         ang = j * pitch
-        for s in unit:
-            seg = place(s, ang)
-            segs.append(Segment(seg.kind, seg.points, seg.tangents, seg.label, j, seg.center, seg.radius))
+        segs.extend(place(s, ang).with_tooth(j) for s in unit)
         tip = arc_segment((0.0, 0.0), flank.r_add, ang + psi_add, ang + pitch - psi_add, n=5,
                           label="tip-land", tooth=j)
         segs.append(tip)
-    # exact closure: each tip land ends where the next space's left flank starts
-    for k, s in enumerate(segs):
-        if s.label == "tip-land":
-            nxt = segs[(k + 1) % len(segs)]
-            s.points[0] = segs[k - 1].end
-            s.points[-1] = nxt.start
+    # exact closure: each tip land runs from its space's right flank to the next space's left flank
+    nxt = segs[1:] + segs[:1]
+    segs = [s.with_ends(segs[k - 1].end, nxt[k].start) if s.label == "tip-land" else s
+            for k, s in enumerate(segs)]
     return Outline(segs, name="circular_spline", teeth=z_circ,
                    meta={"r_add": flank.r_add, "r_ded": flank.r_ded})
 
 
 # ------------------------------------------------------------------------ flexspline
-def flexspline_tooth_segments(tooth: ToothForm, r_center: float, n_arc: int = 9) -> list[Segment]:
+def flexspline_tooth_segments(tooth: ToothForm, r_center: float, n_arc: int = 9) -> list[Arc]:
     """One flexspline tooth in S1, left root corner C to right root corner C.
 
     Flanks are the tooth form's arcs (:meth:`ToothForm.flank_arcs`: exact for the double
@@ -67,20 +66,15 @@ def flexspline_tooth_segments(tooth: ToothForm, r_center: float, n_arc: int = 9)
     undeformed flexspline.
     """
     arcs = tooth.flank_arcs()
-    mir = np.array([-1.0, 1.0])
-    left = [arc_segment(np.asarray(a.center) * mir, a.radius, np.pi - a.end, np.pi - a.start, n_arc,
-                        f"flank:{a.label}") for a in reversed(arcs)]
+    mirror = np.diag([-1.0, 1.0])
+    right = [replace(a, nodes=n_arc, label=f"flank:{a.label}") for a in arcs]
+    left = [a.transformed(mirror).reversed() for a in reversed(right)]
     A = tooth.A
     c_tip = np.array([0.0, -r_center])
     r_tip = float(np.hypot(A[0], A[1] + r_center))
     half = float(np.arctan2(A[0], A[1] + r_center))
     tip = arc_segment(c_tip, r_tip, np.pi / 2 + half, np.pi / 2 - half, 5, "tip-land")
-    right = [arc_segment(np.asarray(a.center), a.radius, a.start, a.end, n_arc, f"flank:{a.label}") for a in arcs]
-    segs = left + [tip] + right
-    # shared junctions exactly
-    for s, n in zip(segs[:-1], segs[1:]):
-        n.points[0] = s.points[-1]
-    return segs
+    return chain(left + [tip] + right, closed=False)          # shared junctions exactly
 
 
 def tooth_frames(kin: Kinematics, z_flex: int, theta: float | None):
@@ -135,7 +129,7 @@ def flexspline_outline(tooth: ToothForm, kin: Kinematics, z_flex: int, theta: fl
     for s in local:
         P = np.einsum("zij,kj->zki", R, s.points) + O[:, None, :]
         T = np.einsum("zij,kj->zki", R, s.tangents)
-        C = None if s.center is None else np.einsum("zij,j->zi", R, s.center) + O
+        C = np.einsum("zij,j->zi", R, s.center) + O
         placed.append((s, P, T, C))
     C_right = placed[-1][1][:, -1, :]
     C_left = placed[0][1][:, 0, :]
@@ -144,24 +138,25 @@ def flexspline_outline(tooth: ToothForm, kin: Kinematics, z_flex: int, theta: fl
         lands = _undeformed_root_lands(C_right, C_left[nxt])
     else:
         lands = _deformed_root_lands(kin, theta, tooth.y_root, phi, phi[nxt], C_right, C_left[nxt], n_land)
-    segs: list[Segment] = []
+    flip = bool(np.linalg.det(R[0]) < 0)                         # S1 → gear frame is a mirror
+    segs: list[Curve] = []
     for i in range(z_flex):
+        # each placed arc's nodes are the rotated nodes of the tooth's arc (computed for all teeth at once)
         for s, P, T, C in placed:
-            segs.append(Segment(s.kind, P[i], T[i], s.label, i, None if C is None else C[i], s.radius))
+            segs.append(Arc(C[i], s.radius, P[i, 0], P[i, -1], s.ccw != flip, nodes=s.nodes, label=s.label,
+                            tooth=i).seeded(P[i], T[i]))
         segs.append(lands[i])
     name = "flexspline" if theta is None else f"flexspline@{np.degrees(theta):.6g}deg"
     return Outline(segs, name=name, teeth=z_flex, meta={"theta": theta})
 
 
-def _undeformed_root_lands(Ca: np.ndarray, Cb: np.ndarray) -> list[Segment]:
+def _undeformed_root_lands(Ca: np.ndarray, Cb: np.ndarray) -> list[Arc]:
     out = []
     for i, (p, q) in enumerate(zip(Ca, Cb)):
         r = float(np.hypot(*p))
         a0 = np.arctan2(p[1], p[0])
         a1 = a0 + (np.arctan2(q[1], q[0]) - a0) % (2 * np.pi)
-        land = arc_segment((0.0, 0.0), r, a0, a1, 5, "root-land", i)
-        land.points[0], land.points[-1] = p, q
-        out.append(land)
+        out.append(arc_segment((0.0, 0.0), r, a0, a1, 5, "root-land", i).with_ends(p, q))
     return out
 
 
@@ -210,6 +205,6 @@ def deformed_root_land_points(kin, theta, offset, phi_a, phi_b, Ca, Cb, n, tange
     return pts, d
 
 
-def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Segment]:
+def _deformed_root_lands(kin, theta, offset, phi_a, phi_b, Ca, Cb, n) -> list[Samples]:
     pts, d = deformed_root_land_points(kin, theta, offset, phi_a, phi_b, Ca, Cb, n)
-    return [Segment("curve", pts[i], d[i], "root-land", i) for i in range(len(Ca))]
+    return [Samples(pts[i], d[i], label="root-land", tooth=i) for i in range(len(Ca))]

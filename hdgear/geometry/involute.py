@@ -54,7 +54,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import DesignError, SolverError
-from .tooth import FlankArc, FlankSpan, ToothForm
+from .curves import Involute
+from .tooth import FlankArc, FlankSpan, ToothForm, flank_arc
 
 if TYPE_CHECKING:
     from ..design import Design
@@ -226,6 +227,16 @@ class InvoluteTooth(ToothForm):
         out = [FlankSpan("tip-fillet", 0.0, self.L_t)] if self.L_t > 0.0 else []
         return tuple(out + [FlankSpan("involute", self.L_t, self.l1), FlankSpan("root-fillet", self.l1, self.l2)])
 
+    def involute(self) -> Involute:
+        """The flank's involute from the tip side (roll angle t_1) to the root side (t_2), exact:
+        e(θ) = (sin θ, cos θ) is the polar direction π/2 − θ, so the base angle is π/2 − ψ_b."""
+        return Involute(np.array([0.0, -self.r_m]), self.r_b, math.pi / 2.0 - self.psi_b, self.t1, self.t2,
+                        label="involute")
+
+    def flank_curves(self):
+        out = [] if self.L_t <= 0.0 else [self._arc_spline[0][0]]
+        return tuple(out + [self.involute(), self._arc_spline[0][-1]])
+
     # ------------------------------------------------------------------ the arc spline
     def flank_arcs(self) -> tuple[FlankArc, ...]:
         return self._arc_spline[0]
@@ -238,11 +249,11 @@ class InvoluteTooth(ToothForm):
     def _arc_spline(self) -> tuple[tuple[FlankArc, ...], float]:
         out = []
         if self.L_t > 0.0:
-            out.append(FlankArc(self.q_t, self.r_t, self.a_t0, self.a_t0 - self.L_t / self.r_t, True, "tip-fillet"))
+            out.append(flank_arc(self.q_t, self.r_t, self.a_t0, self.a_t0 - self.L_t / self.r_t, "tip-fillet"))
         arcs, dev = _biarc_spline(self, self.L_t, self.l1, ARC_FIT_TOLERANCE)
         out += arcs
-        out.append(FlankArc(self.q_r, self.r_r, np.pi + self.a_r0,
-                            np.pi + self.a_r0 + (self.l2 - self.l1) / self.r_r, False, "root-fillet"))
+        out.append(flank_arc(self.q_r, self.r_r, np.pi + self.a_r0,
+                             np.pi + self.a_r0 + (self.l2 - self.l1) / self.r_r, "root-fillet"))
         return tuple(out), dev
 
 
@@ -255,7 +266,7 @@ def _arc_through(P0, T0, P1, label: str) -> FlankArc:
     a0 = math.atan2(P0[1] - c[1], P0[0] - c[0])
     a1 = math.atan2(P1[1] - c[1], P1[0] - c[0])
     a1 = a0 - ((a0 - a1) % (2.0 * math.pi)) if kappa < 0 else a0 + ((a1 - a0) % (2.0 * math.pi))
-    return FlankArc((float(c[0]), float(c[1])), float(abs(1.0 / kappa)), a0, a1, kappa < 0, label)
+    return flank_arc(c, abs(1.0 / kappa), a0, a1, label)       # convex (clockwise) where kappa < 0
 
 
 def _biarc(P0, T0, P1, T1) -> list[FlankArc]:
@@ -273,8 +284,7 @@ def _arc_distance(arc: FlankArc, P: np.ndarray) -> np.ndarray:
     c = np.asarray(arc.center)
     ang = np.arctan2(P[:, 1] - c[1], P[:, 0] - c[0])
     inside = (ang - arc.low) % (2.0 * np.pi) <= arc.high - arc.low
-    ends = c + arc.radius * np.array([[math.cos(arc.start), math.sin(arc.start)],
-                                      [math.cos(arc.end), math.sin(arc.end)]])
+    ends = np.array([arc.start, arc.end])
     to_end = np.min(np.linalg.norm(P[:, None, :] - ends[None], axis=2), axis=1)
     return np.where(inside, np.abs(np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) - arc.radius), to_end)
 
@@ -293,9 +303,7 @@ def _biarc_spline(tooth: InvoluteTooth, s0: float, s1: float, tol: float) -> tup
         for i in range(n):
             pair = _biarc(X[i], T[i], X[i + 1], T[i + 1])
             # the second arc was built backward from P1: turn it to run P0 → P1 like the first
-            second = pair[1]
-            pair[1] = FlankArc(second.center, second.radius, second.end, second.start, not second.convex,
-                               "involute")
+            pair[1] = pair[1].reversed()
             check = tooth.point(np.linspace(knots[i], knots[i + 1], 17))
             dist = np.minimum(_arc_distance(pair[0], check), _arc_distance(pair[1], check))
             worst = max(worst, float(dist.max()))

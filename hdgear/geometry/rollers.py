@@ -47,6 +47,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from ..errors import DesignError, SolverError
+from .curves import Arc, Line, chain
 from .wave import SHAPES, WaveGenerator
 
 if TYPE_CHECKING:
@@ -330,25 +331,25 @@ class RollerWave(WaveGenerator):
         return 4.0 * total
 
     # ------------------------------------------------------------------------ the part
-    def _hull(self):
-        """The contour's pieces counter-clockwise: ("arc", centre, from-angle, to-angle) and ("line", p, q)."""
+    def contour_curves(self) -> list:
+        """The carrier's contour counter-clockwise as exact curves: each roller's outer arc
+        (label ``"roller"``) and the common tangent to the next roller (a line)."""
         Cs, R = self.centres(), self.roller_radius
-        out = []
         n = len(Cs)
+        lines = []
         for k in range(n):
             c0, c1 = Cs[k - 1], Cs[k]
             d = (c1 - c0) / np.linalg.norm(c1 - c0)
             nrm = np.array([d[1], -d[0]])                      # outward of the edge c0 → c1
-            out.append(("line", c0 + R * nrm, c1 + R * nrm))
-        pieces = []
+            lines.append(Line(c0 + R * nrm, c1 + R * nrm, label=self.contour_label, tooth=2 * k))
+        out = []
         for k in range(n):
-            (_, _, q), (_, p, _) = out[k], out[(k + 1) % n]
+            q, p = lines[k].end, lines[(k + 1) % n].start
             t0 = math.atan2(*(q - Cs[k])[::-1])
             t1 = math.atan2(*(p - Cs[k])[::-1])
             t1 = t1 if t1 > t0 else t1 + 2 * math.pi
-            pieces.append(out[k])
-            pieces.append(("arc", Cs[k], t0, t1))
-        return pieces
+            out += [lines[k], Arc.from_angles(Cs[k], R, t0, t1, label="roller", tooth=2 * k + 1)]
+        return chain(out)
 
     def contour(self, t):
         """The carrier's contour by polar angle t: points and unit tangents (counter-clockwise)."""
@@ -357,16 +358,16 @@ class RollerWave(WaveGenerator):
         best = np.zeros(t.shape)
         tang = np.zeros(t.shape + (2,))
         R = self.roller_radius
-        for piece in self._hull():
-            if piece[0] == "arc":
-                c = piece[1]
+        for piece in self.contour_curves():
+            if piece.kind == "arc":
+                c = piece.center
                 uc = u @ c
                 disc = uc * uc - (c @ c - R * R)
                 r = np.where(disc >= 0.0, uc + np.sqrt(np.maximum(disc, 0.0)), -np.inf)
                 P = np.where(np.isfinite(r), r, 0.0)[..., None] * u - c
                 T = np.stack([-P[..., 1], P[..., 0]], -1) / R
             else:
-                p, q = piece[1], piece[2]
+                p, q = piece.start, piece.end
                 d = q - p
                 den = u[..., 0] * d[1] - u[..., 1] * d[0]
                 with np.errstate(divide="ignore", invalid="ignore"):

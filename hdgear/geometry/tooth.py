@@ -12,7 +12,8 @@ same things, through :class:`ToothForm` (docs/method.md §11):
 * the lands: the tip line y_tip and root line y_root (the tip and root circles
   on the gear), A and C (the half widths are their x), and half_pitch, where
   the root land ends;
-* the flank as circular arcs (:meth:`ToothForm.flank_arcs`) for the outlines,
+* the flank as circular arcs (:meth:`ToothForm.flank_arcs`, arcs of the one curve
+  model :mod:`hdgear.geometry.curves`) for the outlines,
   the clearance and inspection code and the CAD layer: exact for a flank made
   of arcs, a fitted arc spline within :attr:`ToothForm.arc_deviation` otherwise.
 
@@ -27,8 +28,8 @@ involute     tip fillet (optional), involute on the base circle, root      fille
 ===========  ===========================================================  =========================
 
 To add a form: one subclass of :class:`ToothForm` with ``profile``, ``keys``
-(its own design keys), ``from_design``, ``evaluate``, ``spans`` and
-``flank_arcs``; register it in :func:`tooth_form` and add its name to
+(its own design keys), ``from_design``, ``evaluate``, ``spans``, ``flank_curves``
+(the exact pieces) and ``flank_arcs``; register it in :func:`tooth_form` and add its name to
 ``ToothParams.profile``'s choices.
 """
 
@@ -40,10 +41,13 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from .curves import Arc, Curve
+
 if TYPE_CHECKING:
     from ..design import Design
 
-__all__ = ["ToothForm", "FlankSpan", "FlankArc", "DoubleArcTooth", "tooth_form", "form_class", "forms"]
+__all__ = ["ToothForm", "FlankSpan", "FlankArc", "flank_arc", "is_convex", "DoubleArcTooth", "tooth_form",
+           "form_class", "forms"]
 
 
 @dataclass(frozen=True)
@@ -55,39 +59,26 @@ class FlankSpan:
     s1: float
 
 
-@dataclass(frozen=True)
-class FlankArc:
-    """One circular arc of the right flank in S1, run from its tip-side end to its root-side end.
+#: a flank arc is an :class:`~hdgear.geometry.curves.Arc` of hdgear's one curve model, in S1
+FlankArc = Arc
 
-    Attributes
-    ----------
-    center : tuple of float
-        Centre (x, y) in S1, mm.
-    radius : float
-        mm.
-    start, end : float
-        Polar angles about the centre (rad, from +X1) of the tip-side and root-side ends.
-    convex : bool
-        True where the tooth's material lies on the centre's side (a convex flank).
-    label : str
-        What the arc is: ``"convex"``, ``"concave"``, ``"tip-fillet"``, ``"involute"``, ``"root-fillet"``.
+
+def flank_arc(center, radius: float, start: float, end: float, label: str) -> Arc:
+    """One circular arc of the right flank in S1, run from polar angle ``start`` (its tip-side end,
+    rad from +X1 about ``center``) to ``end`` (its root-side end).
+
+    ``label`` says what it is (``"convex"``, ``"concave"``, ``"line"``, ``"tip-fillet"``,
+    ``"involute"``, ``"root-fillet"``). Run from tip to root the right flank has the tooth's
+    material on its right, so an arc is convex (the material on its centre's side) exactly when it
+    turns clockwise: :func:`is_convex`.
     """
+    return Arc.from_angles((float(center[0]), float(center[1])), float(radius), float(start), float(end),
+                           label=label)
 
-    center: tuple[float, float]
-    radius: float
-    start: float
-    end: float
-    convex: bool
-    label: str
 
-    @property
-    def low(self) -> float:
-        """The smaller of the two end angles."""
-        return min(self.start, self.end)
-
-    @property
-    def high(self) -> float:
-        return max(self.start, self.end)
+def is_convex(arc: Arc) -> bool:
+    """Whether a right-flank arc (run tip → root) is convex: the tooth's material on its centre's side."""
+    return not arc.ccw
 
 
 class ToothForm(ABC):
@@ -142,6 +133,12 @@ class ToothForm(ABC):
     @abstractmethod
     def spans(self) -> tuple[FlankSpan, ...]:
         """The flank's smooth pieces in order from A to C; their ends are the piece boundaries."""
+
+    @abstractmethod
+    def flank_curves(self) -> tuple["Curve", ...]:
+        """The right flank from A to C as exact curves of the one curve model, in the order and
+        with the lengths of :meth:`spans` (each ends where the next starts): by arc length they are
+        :meth:`evaluate` (a test holds every form to that)."""
 
     @abstractmethod
     def flank_arcs(self) -> tuple[FlankArc, ...]:
@@ -233,9 +230,12 @@ class DoubleArcTooth(ToothForm):
     def spans(self) -> tuple[FlankSpan, ...]:
         return (FlankSpan("convex", 0.0, self.l1), FlankSpan("concave", self.l1, self.l2))
 
+    def flank_curves(self) -> tuple[Curve, ...]:
+        return self.flank_arcs()                       # the double arc's arcs are exact
+
     def flank_arcs(self) -> tuple[FlankArc, ...]:
         (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = self.arcs()
-        return (FlankArc(ca, ra, a_A, a_B, True, "convex"), FlankArc(cf, rf, f_B, f_C, False, "concave"))
+        return (flank_arc(ca, ra, a_A, a_B, "convex"), flank_arc(cf, rf, f_B, f_C, "concave"))
 
     def arcs(self):
         """The two flank arcs as (centre, radius, start angle, end angle) in S1 (rad, from +X1)."""
