@@ -159,20 +159,28 @@ test_tooth_space_contains_the_swept_flexspline_tooth = \
     test_wave_generators.test_tooth_space_contains_the_swept_flexspline_tooth
 
 
-def test_carrier_is_a_valid_solid_with_its_exact_volume_watertight_stl_and_closed_dxf(coarse_solution, tmp_path):
+def test_carrier_and_rollers_are_valid_solids_with_exact_volumes_watertight_stl_and_closed_dxf(coarse_solution,
+                                                                                                 tmp_path):
     import ezdxf
     import trimesh
     from OCP.BRepCheck import BRepCheck_Analyzer
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
     from OCP.STEPControl import STEPControl_Reader
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
     from scipy.spatial import cKDTree
 
     from hdgear.cad.export import _dxf_circles, dxf_outline, exact_curves, write_dxf, write_step, write_stl
     from hdgear.cad.parts import wave_generator_solid
+    from hdgear.geometry.rollers import PIN_FRACTION, POCKET_CLEARANCE
     sol = coarse_solution
     d = sol.design
     g = wave_generator(d)
+    v = d.resolved_values()["wave"]
+    R = 0.5 * v["roller_diameter"]
+    c = POCKET_CLEARANCE * R
     part = wave_generator_solid(sol)
     write_step(part, tmp_path / "wg.step")
     reader = STEPControl_Reader()
@@ -180,38 +188,62 @@ def test_carrier_is_a_valid_solid_with_its_exact_volume_watertight_stl_and_close
     reader.TransferRoots()
     shape = reader.OneShape()
     assert BRepCheck_Analyzer(shape).IsValid()
-    props = GProp_GProps()
-    BRepGProp.VolumeProperties_s(shape, props, 1e-7, True)
-    # the hull of the rollers' circles, written here with shapely (a 0.1 µm polygon)
-    R = 0.5 * d.resolved_values()["wave"]["roller_diameter"]
-    circles = [shapely.Point(*c).buffer(R, quad_segs=4096) for c in g.centres()]
-    hull = shapely.unary_union(circles).convex_hull
-    v = d.resolved_values()["wave"]
-    exact = (hull.area - math.pi * v["bore_diameter"] ** 2 / 4) * v["width"]
-    assert props.Mass() == pytest.approx(exact, rel=1e-6)
-    assert part.exact_volume == pytest.approx(props.Mass(), rel=1e-9)
+    solids = []
+    ex = TopExp_Explorer(shape, TopAbs_SOLID)
+    while ex.More():
+        solids.append(TopoDS.Solid_s(ex.Current()))
+        ex.Next()
+    assert len(solids) == 1 + g.count                      # the carrier and each roller, separate solids
+
+    def props(s):
+        p = GProp_GProps()
+        BRepGProp.VolumeProperties_s(s, p, 1e-7, True)
+        return p.Mass(), np.array([p.CentreOfMass().X(), p.CentreOfMass().Y()])
+
+    # written here with shapely (0.1 µm polygons): the carrier is the hull of circles of radius R − c about
+    # the centres, less pockets of radius R + c and the bore; a roller an annulus R, PIN_FRACTION·R
+    disc = lambda centre, r: shapely.Point(*centre).buffer(r, quad_segs=4096)  # noqa: E731
+    carrier = shapely.unary_union([disc(x, R - c) for x in g.centres()]).convex_hull
+    carrier = carrier.difference(shapely.unary_union([disc(x, R + c) for x in g.centres()]))
+    carrier = carrier.difference(disc((0, 0), 0.5 * v["bore_diameter"]))
+    assert carrier.geom_type == "Polygon"                  # one plate, its pockets apart from the bore
+    roller = math.pi * R * R * (1 - PIN_FRACTION ** 2)
+    vols = sorted(props(s)[0] for s in solids)
+    assert vols[-1] == pytest.approx(carrier.area * v["width"], rel=1e-6)
+    assert vols[:-1] == pytest.approx([roller * v["width"]] * g.count, rel=1e-9)
+    at = np.array(sorted(props(s)[1].tolist() for s in solids if props(s)[0] < vols[-1]))
+    assert np.abs(at - np.array(sorted(g.centres().tolist()))).max() < 1e-9
+    assert part.exact_volume == pytest.approx(sum(vols), rel=1e-9)
+    # the rollers stand out of the carrier toward the wall, with the running clearance all round
+    for x in g.centres():
+        assert shapely.distance(carrier, disc(x, R)) == pytest.approx(c, abs=1e-6)
+    hull = shapely.unary_union([disc(x, R) for x in g.centres()]).convex_hull
+    assert shapely.distance(carrier, hull.exterior) > 0.9 * c        # nothing of the carrier reaches the envelope
     write_stl(part, tmp_path / "wg.stl", d.export.stl_linear, d.export.stl_angular_deg)
     mesh = trimesh.load_mesh(tmp_path / "wg.stl")
-    assert mesh.is_watertight and mesh.is_volume
-    assert mesh.volume == pytest.approx(exact, rel=1e-3)
+    assert mesh.is_watertight and mesh.is_volume and len(mesh.split(only_watertight=True)) == 1 + g.count
+    assert mesh.volume == pytest.approx(sum(vols), rel=1e-3)
     outline = dxf_outline(part.profile, d.export.dxf, exact_curves(sol, "wave_generator"), d.export.spline_tol)
     write_dxf(tmp_path / "wg.dxf", part.profile, _dxf_circles(sol, "wave_generator"), outline=outline)
     doc = ezdxf.readfile(tmp_path / "wg.dxf")
     kinds, ends = [], []
     for e in doc.modelspace().query('*[layer=="PROFILE"]'):
         kinds.append(e.dxftype())
-        if e.dxftype() == "ARC":                # a roller's running circle, exactly
-            c = np.array([e.dxf.center.x, e.dxf.center.y])
-            assert np.linalg.norm(g.centres() - c, axis=1).min() < 1e-9 and e.dxf.radius == pytest.approx(R, abs=1e-12)
+        if e.dxftype() == "ARC":                # a pocket about a roller's centre, exactly
+            centre = np.array([e.dxf.center.x, e.dxf.center.y])
+            assert np.linalg.norm(g.centres() - centre, axis=1).min() < 1e-9
+            assert e.dxf.radius == pytest.approx(R + c, abs=1e-12)
             ends += [(p.x, p.y) for p in (e.start_point, e.end_point)]
-        else:                                   # a common tangent
+        else:                                   # a tangent, moved in by the clearance
             assert e.dxftype() == "LINE"
             ends += [(e.dxf.start.x, e.dxf.start.y), (e.dxf.end.x, e.dxf.end.y)]
     assert sorted(kinds) == sorted(["ARC", "LINE"] * g.count)
     xy = np.array(ends)
     assert (np.array([len(n) for n in cKDTree(xy).query_ball_point(xy, 1e-6)]) == 2).all(), "open DXF chain"
-    assert shapely.distance(shapely.points(xy), hull.exterior).max() < 1e-6
-    assert {p.label for p in part.profile.pieces} == {"roller", "roller-carrier"}
+    assert shapely.distance(shapely.points(xy), carrier.exterior).max() < 1e-6
+    circles = doc.modelspace().query('CIRCLE[layer=="ROLLERS"]')
+    assert sorted(round(e.dxf.radius, 12) for e in circles) == [round(R, 12)] * g.count
+    assert {p.label for p in part.profile.pieces} == {"roller-pocket", "roller-carrier"}
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))

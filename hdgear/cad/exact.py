@@ -100,5 +100,8 @@ def ellipse_offset_area(a: float, b: float, delta: float) -> float:
 def wave_generator_volume(solution) -> float:
     d = solution.design
     v = d.resolved_values()["wave"]
-    area = wave_generator(d).contour_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2
-    return area * v["width"]
+    wg = wave_generator(d)
+    bore = math.pi * (0.5 * v["bore_diameter"]) ** 2
+    if wg.shape == "rollers":                   # the carrier plate and its rollers
+        return (wg.carrier_area() - bore + wg.count * wg.roller_area()) * v["width"]
+    return (wg.contour_area() - bore) * v["width"]

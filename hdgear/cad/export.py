@@ -51,6 +51,8 @@ from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool
 from ..fileio import atomic_write
 from ..dimensions import placements
 from ..errors import KernelError, OutputError
+from ..geometry.curves import Arc
+from ..geometry.wave import wave_generator
 from .parts import Part
 from .profile import Profile
 
@@ -485,7 +487,7 @@ def write_dxf(path: Path, profile: Profile, circles: list[tuple[tuple[float, flo
         doc = ezdxf.new("R2010", setup=False)
         doc.units = units.MM
         doc.header["$MEASUREMENT"] = 1
-        for layer, colour in (("PROFILE", 1), ("OUTER", 3), ("HOLES", 5)):
+        for layer, colour in (("PROFILE", 1), ("OUTER", 3), ("HOLES", 5), ("ROLLERS", 4)):
             doc.layers.add(layer, color=colour)
         msp = doc.modelspace()
         attribs = {"layer": "PROFILE"}
@@ -513,6 +515,11 @@ def _dxf_circles(solution, name: str) -> list:
         out.append(((0.0, 0.0), solution.design.derived.r_inner_flex, "OUTER"))
     else:
         out.append(((0.0, 0.0), 0.5 * v["wave"]["bore_diameter"], "HOLES"))
+        wg = wave_generator(solution.design)
+        if wg.shape == "rollers":               # each roller: its running circle and its pin bore
+            for c in wg.centres():
+                out += [(tuple(map(float, c)), wg.roller_radius, "ROLLERS"),
+                        (tuple(map(float, c)), wg.pin_radius, "HOLES")]
     return out
 
 
@@ -542,6 +549,15 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
                 yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
         wg = wave_generator(d)
+        if wg.shape == "rollers":                   # the carrier's outline, then each roller's circle
+            pieces = wg.carrier_curves()
+            for k, piece in enumerate(pieces):
+                yield ("wave_generator", k, piece.tooth, piece.label), piece.polyline(max_chord)[:-1]
+            for j, c in enumerate(wg.centres()):
+                start = c + np.array([wg.roller_radius, 0.0])
+                circle = Arc(c, wg.roller_radius, start, start, True)
+                yield ("wave_generator", len(pieces) + j, j, "roller"), circle.polyline(max_chord)[:-1]
+            return
         n = int(math.ceil(2 * math.pi * d.derived.a / max_chord))
         t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
         yield ("wave_generator", 0, -1, wg.contour_label), wg.contour(t)[0]

@@ -30,7 +30,8 @@ from OCP.TopoDS import TopoDS_Shape
 from ..errors import KernelError
 from . import exact
 from .profile import Profile, circular_spline_profile, flexspline_profile, wave_generator_profile
-from .topo import Loop, Prism, ShellBuilder, check_solid, count, planar_face, reverse_loop
+from ..geometry.wave import wave_generator
+from .topo import Loop, Prism, ShellBuilder, check_solid, compound, count, planar_face, reverse_loop
 from .wires import circle_edge, line_edge, profile_edges, vertex
 
 __all__ = ["Part", "circular_spline_solid", "flexspline_solid", "wave_generator_solid", "build_parts"]
@@ -295,12 +296,39 @@ def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
     shell.add(planar_face(0.0, outer.loop, [bore.loop]), reverse=True)
     shell.add(planar_face(v["width"], outer.top_loop(), [bore.top_loop()]))
     solid = shell.solid()
+    wg = wave_generator(d)
+    if wg.shape == "rollers":
+        return _roller_wave_generator(wg, solid, prof, v, t0, t_fit)
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.wave_generator_volume(solution)
     vol = check_solid(solid, "wave generator", v_exact)
     return Part("wave_generator", solid, prof, vol, v_exact,
                 {"faces": count(solid, TopAbs_FACE), "fit_s": t_fit, "build_s": t_build,
                  "check_s": time.perf_counter() - t0 - t_fit - t_build})
+
+
+def _roller_wave_generator(wg, carrier, prof: Profile, v: dict, t0: float, t_fit: float) -> Part:
+    """The carrier plate and its rollers, each a solid checked on its own, as one compound part."""
+    width = v["width"]
+    rollers = []
+    for k, c in enumerate(wg.centres()):
+        outer = Prism(_circle_loop(c, wg.roller_radius, 0.0, ccw=True), width)
+        pin = Prism(_circle_loop(c, wg.pin_radius, 0.0, ccw=False), width)
+        shell = ShellBuilder()
+        shell.add_all(outer.faces())
+        shell.add_all(pin.faces())
+        shell.add(planar_face(0.0, outer.loop, [pin.loop]), reverse=True)
+        shell.add(planar_face(width, outer.top_loop(), [pin.top_loop()]))
+        rollers.append(shell.solid())
+    t_build = time.perf_counter() - t0 - t_fit
+    v_carrier = (wg.carrier_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2) * width
+    v_roller = wg.roller_area() * width
+    vol = check_solid(carrier, "wave generator (roller carrier)", v_carrier)
+    vol += sum(check_solid(r, f"wave generator (roller {k})", v_roller) for k, r in enumerate(rollers))
+    shape = compound([carrier] + rollers)
+    return Part("wave_generator", shape, prof, vol, v_carrier + len(rollers) * v_roller,
+                {"faces": count(shape, TopAbs_FACE), "solids": 1 + len(rollers), "fit_s": t_fit,
+                 "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build})
 
 
 def build_parts(solution) -> dict[str, Part]:

@@ -29,11 +29,12 @@ from OCP.gp import gp_Dir, gp_Pln, gp_Pnt, gp_Vec
 from OCP.ShapeCustom import ShapeCustom
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
 from OCP.TopExp import TopExp_Explorer
-from OCP.TopoDS import TopoDS, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Shell, TopoDS_Solid, TopoDS_Wire
+from OCP.TopoDS import (TopoDS, TopoDS_Compound, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Shell, TopoDS_Solid,
+                        TopoDS_Wire)
 
 from ..errors import KernelError
 
-__all__ = ["Loop", "make_wire", "planar_face", "Prism", "ShellBuilder", "volume", "check_solid", "count"]
+__all__ = ["Loop", "make_wire", "planar_face", "Prism", "ShellBuilder", "volume", "check_solid", "count", "compound"]
 
 Loop = list[tuple[TopoDS_Edge, bool]]
 
@@ -128,6 +129,16 @@ def volume(shape: TopoDS_Shape, eps: float | None = 1e-7) -> float:
     else:
         BRepGProp.VolumeProperties_s(shape, props, eps, True)
     return float(props.Mass())
+
+
+def compound(shapes) -> TopoDS_Compound:
+    """The shapes as one compound (a part made of several solids: the roller wave generator)."""
+    out = TopoDS_Compound()
+    builder = BRep_Builder()
+    builder.MakeCompound(out)
+    for s in shapes:
+        builder.Add(out, s)
+    return out
 
 
 def count(shape: TopoDS_Shape, kind) -> int:

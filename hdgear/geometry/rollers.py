@@ -32,8 +32,18 @@ tends to the classical inextensible-ring solution, w(φ) ∝ Σ_{n even} cos nβ
 (a test holds it to that limit). ρ(φ) is then held as a Chebyshev series per smooth piece (the
 third derivative jumps at a roller), fitted to the integrated curve at round-off.
 
-The part that is made is the rollers' running circles joined by their common outer tangents
-(the envelope of the carrier and its rollers, one body): exact arcs and lines.
+The part that is made (the ``wave_generator`` part) is the carrier and its rollers, each a solid:
+
+* every roller a cylinder of the running diameter with a pin bore of :data:`PIN_FRACTION` of it;
+* the carrier a plate as wide as the rollers, its outline the rollers' common tangents moved in
+  by a running clearance c = :data:`POCKET_CLEARANCE`·R_r and, around each roller, a pocket of
+  radius R_r + c (exact lines and arcs, :meth:`RollerWave.carrier_curves`); the rollers stand out
+  of their pockets toward the wall, which only they touch. Pins, bearings and the carrier's
+  axial plates are not modelled.
+
+The running envelope (the rollers' circles joined by their common outer tangents,
+:meth:`RollerWave.contour_curves`, :meth:`RollerWave.contour`) is what the wall meets and
+what the checks measure.
 """
 
 from __future__ import annotations
@@ -64,6 +74,12 @@ SERIES_TOL = 1e-12
 
 def roller_count(design: "Design") -> int:
     return 2 if design.wave.roller_count is None else int(design.wave.roller_count)
+
+
+#: the carrier's running clearance to each roller, as a fraction of the roller's radius
+POCKET_CLEARANCE = 0.05
+#: a roller's pin bore, as a fraction of its diameter
+PIN_FRACTION = 0.4
 
 
 def roller_diameter(design: "Design") -> float:
@@ -264,6 +280,19 @@ class RollerWave(WaveGenerator):
             raise DesignError("wave.bore_diameter", bore,
                               f"the carrier's bore does not fit inside it (the carrier is {2 * inner:.4g} mm across "
                               "its narrowest); use a smaller bore_diameter")
+        Cs, P = self.centres(), self.pocket_radius
+        gap = float(np.min(np.linalg.norm(Cs - np.roll(Cs, 1, axis=0), axis=1))) - 2.0 * P
+        if self.count == 4 and gap <= 0.0:
+            raise DesignError("wave.roller_angle_deg", design.wave.roller_angle_deg,
+                              f"the carrier's pockets of the pair's rollers (radius {P:.4g} mm, the roller and "
+                              f"its {POCKET_CLEARANCE:.0%} running clearance) meet: widen the angle or use "
+                              "smaller rollers")
+        web = self.centre_radius - P - 0.5 * bore
+        if web <= 0.0:
+            raise DesignError("wave.bore_diameter", bore,
+                              f"the carrier's bore runs into its roller pockets (pocket radius {P:.4g} mm at "
+                              f"{self.centre_radius:.4g} mm from the axis); use a smaller bore_diameter or "
+                              "smaller rollers")
 
     # ------------------------------------------------------------------- neutral curve
     @staticmethod
@@ -350,6 +379,43 @@ class RollerWave(WaveGenerator):
             t1 = t1 if t1 > t0 else t1 + 2 * math.pi
             out += [lines[k], Arc.from_angles(Cs[k], R, t0, t1, label="roller", tooth=2 * k + 1)]
         return chain(out)
+
+    @property
+    def pocket_radius(self) -> float:
+        """The carrier's pocket around each roller, R_r·(1 + POCKET_CLEARANCE), mm."""
+        return self.roller_radius * (1.0 + POCKET_CLEARANCE)
+
+    @property
+    def pin_radius(self) -> float:
+        """Each roller's pin bore radius, PIN_FRACTION·R_r, mm."""
+        return PIN_FRACTION * self.roller_radius
+
+    def carrier_curves(self) -> list:
+        """The carrier plate's outline counter-clockwise, exact: the common tangents moved in by the
+        clearance c (lines at R_r − c from the centres' edges) and, around each roller, the pocket
+        of radius R_r + c on the carrier's side (clockwise arcs, label ``"roller-pocket"``)."""
+        Cs, R = self.centres(), self.roller_radius
+        c = POCKET_CLEARANCE * R
+        h, P = R - c, R + c
+        w = math.sqrt(P * P - h * h)          # from a tangent line's foot to where it meets the pocket
+        n = len(Cs)
+        d = [(Cs[k] - Cs[k - 1]) / np.linalg.norm(Cs[k] - Cs[k - 1]) for k in range(n)]   # edge k−1 → k
+        nrm = [np.array([e[1], -e[0]]) for e in d]                                      # outward of it
+        q = [Cs[k] + h * nrm[k] - w * d[k] for k in range(n)]                # edge k meets pocket k
+        p = [Cs[k] + h * nrm[(k + 1) % n] + w * d[(k + 1) % n] for k in range(n)]   # edge k+1 leaves it
+        out = []
+        for k in range(n):
+            out += [Line(p[k - 1], q[k], label=self.contour_label, tooth=2 * k),
+                    Arc(np.asarray(Cs[k], float), P, q[k], p[k], False, label="roller-pocket", tooth=2 * k + 1)]
+        return chain(out)
+
+    def carrier_area(self) -> float:
+        """The carrier plate's area inside its outline (bore not taken off), mm²: exact."""
+        return sum(c.area_term() for c in self.carrier_curves())
+
+    def roller_area(self) -> float:
+        """One roller's cross-section, π(R_r² − r_pin²), mm²."""
+        return math.pi * (self.roller_radius ** 2 - self.pin_radius ** 2)
 
     def contour(self, t):
         """The carrier's contour by polar angle t: points and unit tangents (counter-clockwise)."""
