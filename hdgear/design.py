@@ -572,8 +572,7 @@ class Design:
         dv = self.derived
         from .geometry.wave import SHAPES
         SHAPES[self.wave.shape].check(self)
-        self._check_cam_axes()
-        self._check_roller_keys()
+        self._check_shape_keys()
         if dv.w0 >= 0.25 * dv.r_m:
             raise DesignError("wave.w0_coef", self.wave.w0_coef,
                               f"w0 = {dv.w0:.4g} mm is over a quarter of the neutral radius {dv.r_m:.4g} mm")
@@ -591,63 +590,43 @@ class Design:
             raise DesignError("circular_spline.addendum_clearance", self.circular_spline.addendum_clearance,
                               "the circular spline's tip circle lies outside its root circle")
 
-    def cam_axes(self) -> tuple[float, float] | None:
-        """The cam's derived semi-axes (cam_a, cam_b), mm, for ``wave.shape = "cam"``; else None."""
-        if self.wave.shape != "cam":
-            return None
-        from .dimensions import bearing_section
-        q = bearing_section(self) + self.flexspline.d / 2.0
-        return self.derived.a - q, self.derived.b - q
+    def _shape_values(self) -> dict:
+        from .geometry.wave import SHAPES
+        return SHAPES[self.wave.shape].key_values(self)
 
-    def _check_cam_axes(self) -> None:
-        """cam_a and cam_b: only for a cam, and then equal to the derived values (they are not inputs)."""
-        w = self.wave
-        derived = self.cam_axes()
-        for k, name in enumerate(("cam_a", "cam_b")):
-            given = getattr(w, name)
-            if given is None:
-                continue
-            if derived is None:
-                raise DesignError(f"wave.{name}", given,
-                                  f"is a cam's semi-axis, only for wave.shape = \"cam\" (the shape is {w.shape!r})")
-            if abs(given - derived[k]) > CAM_AXIS_AGREEMENT:
-                raise DesignError(f"wave.{name}", given,
-                                  f"disagrees with the derived value {derived[k]:.9f} mm by "
-                                  f"{abs(given - derived[k]) * 1e6:.4g} nm (cam_a = r_m + w0 - (bearing_section"
-                                  " + d/2); cam_b keeps the neutral layer's length): omit it, or change w0_coef, "
-                                  "bearing_section or flexspline.d instead")
+    def cam_axes(self) -> tuple[float, float] | None:
+        """The cam's derived semi-axes (cam_a, cam_b), mm, for a cam; else None."""
+        v = self._shape_values()
+        return (v["cam_a"], v["cam_b"]) if "cam_a" in v else None
 
     def roller_center_radius(self) -> float | None:
-        """The roller centres' derived distance from the axis, mm, for ``wave.shape = "rollers"``; else None."""
-        if self.wave.shape != "rollers":
-            return None
-        from .geometry.wave import wave_generator
-        return wave_generator(self).centre_radius
+        """The roller centres' derived distance from the axis, mm, for rollers; else None."""
+        return self._shape_values().get("roller_center_radius")
 
-    def _check_roller_keys(self) -> None:
-        """The roller keys: only for rollers (roller_angle_deg only for four), roller_center_radius as derived."""
+    def _check_shape_keys(self) -> None:
+        """The shapes' own keys: one shape's keys are refused for another, the shape's own checks, and a
+        derived key (the cam's axes, the rollers' centre radius) must agree with its derived value."""
+        from .geometry.wave import SHAPES
         w = self.wave
-        for name in ("roller_count", "roller_diameter", "roller_angle_deg", "roller_center_radius"):
-            given = getattr(w, name)
-            if given is not None and w.shape != "rollers":
-                raise DesignError(f"wave.{name}", given,
-                                  f"is a roller wave generator's key, only for wave.shape = \"rollers\" "
-                                  f"(the shape is {w.shape!r})")
-        if w.shape != "rollers":
+        own = SHAPES[w.shape]
+        for other in SHAPES.values():
+            for name in other.own_keys:
+                given = getattr(w, name)
+                if given is not None and name not in own.own_keys:
+                    raise DesignError(f"wave.{name}", given, f"{other.key_role}, only for wave.shape = "
+                                      f"\"{other.shape}\" (the shape is {w.shape!r})")
+        own.check_keys(self)
+        given = {name: getattr(w, name) for name in own.derived_keys if getattr(w, name) is not None}
+        if not given:
             return
-        if w.roller_angle_deg is not None and (w.roller_count or 2) == 2:
-            raise DesignError("wave.roller_angle_deg", w.roller_angle_deg,
-                              "is for four rollers (two sit on the major axis); set roller_count = 4 or omit it")
-        if w.bearing_section is not None:
-            raise DesignError("wave.bearing_section", w.bearing_section,
-                              "rollers run on the flexspline's bore directly: there is no flexible bearing")
-        if w.roller_center_radius is not None:
-            derived = self.roller_center_radius()
-            if abs(w.roller_center_radius - derived) > CAM_AXIS_AGREEMENT:
-                raise DesignError("wave.roller_center_radius", w.roller_center_radius,
-                                  f"disagrees with the derived value {derived:.9f} mm by "
-                                  f"{abs(w.roller_center_radius - derived) * 1e6:.4g} nm (it follows from w0, the "
-                                  "roller diameter and the wall): omit it, or change w0_coef or roller_diameter")
+        derived = own.key_values(self)
+        hint, instead = own.derived_hint
+        for name, value in given.items():
+            if abs(value - derived[name]) > CAM_AXIS_AGREEMENT:
+                raise DesignError(f"wave.{name}", value,
+                                  f"disagrees with the derived value {derived[name]:.9f} mm by "
+                                  f"{abs(value - derived[name]) * 1e6:.4g} nm ({hint}): omit it, or change "
+                                  f"{instead}")
 
     # ---------------------------------------------------------------- TOML I/O
     @classmethod
@@ -710,16 +689,11 @@ class Design:
             addendum_clearance=self.addendum_clearance, dedendum_clearance=self.dedendum_clearance)
         if self.circular_spline.backlash_arcmin is None:      # a resolved file must not carry both
             vals["circular_spline"]["backlash"] = self.backlash
-        cam = self.cam_axes()
-        if cam is not None:
-            vals["wave"].update(cam_a=cam[0], cam_b=cam[1])
-        if self.wave.shape == "rollers":
-            from .geometry import rollers
-            vals["wave"].pop("bearing_section", None)
-            vals["wave"].update(roller_count=rollers.roller_count(self), roller_diameter=rollers.roller_diameter(self),
-                                roller_center_radius=self.roller_center_radius())
-            if rollers.roller_count(self) == 4:
-                vals["wave"]["roller_angle_deg"] = math.degrees(rollers.roller_angle(self))
+        from .geometry.wave import SHAPES
+        shape = SHAPES[self.wave.shape]
+        for name in shape.unused_keys:
+            vals["wave"].pop(name, None)
+        vals["wave"].update(shape.key_values(self))
         return vals
 
     def to_toml(self, resolved: bool = False) -> str:

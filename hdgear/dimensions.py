@@ -53,13 +53,9 @@ def bearing_section(design: "Design") -> float:
     return _round(0.06 * D) if wg.bearing_section is None else wg.bearing_section
 
 
-def _roller_diameter(design: "Design") -> float:
-    from .geometry.rollers import roller_diameter
-    return roller_diameter(design)
-
-
 def resolve(design: "Design") -> dict[str, dict[str, Any]]:
     """Every optional part dimension as it will be built, keyed by TOML section."""
+    from .geometry.wave import SHAPES
     dv = design.derived
     D = 2.0 * dv.r_pitch_flex
     fs, cs, wg = design.flexspline, design.circular_spline, design.wave
@@ -94,8 +90,7 @@ def resolve(design: "Design") -> dict[str, dict[str, Any]]:
     wg_vals = {
         "bearing_section": bearing_section(design),
         "width": pick(wg.width, width),
-        "bore_diameter": pick(wg.bore_diameter, _round(0.25 * D) if wg.shape != "rollers" else
-                              _round(0.5 * _roller_diameter(design))),      # the carrier is a roller wide
+        "bore_diameter": pick(wg.bore_diameter, SHAPES[wg.shape].default_bore(design)),
         "density": pick(wg.density, STEEL_DENSITY),
     }
     return {"flexspline": fs_vals, "circular_spline": cs_vals, "wave": wg_vals}
@@ -137,15 +132,8 @@ def validate(design: "Design") -> None:
         raise DesignError("circular_spline.outer_diameter", cs["outer_diameter"],
                           f"must exceed the root diameter {2 * dv.r_ded_circ:.4g} mm")
     _bolts("circular_spline", cs, dv.r_ded_circ, cs["outer_diameter"] / 2.0, "the teeth", "the outer rim")
-    if design.wave.shape == "rollers":          # no plug: the carrier's own checks (RollerWave._check_contour)
-        return
-    r_plug = dv.b - design.flexspline.d / 2.0 - wg["bearing_section"]
-    if r_plug <= 0.0:
-        raise DesignError("wave.bearing_section", wg["bearing_section"],
-                          "leaves no wave-generator plug inside the flexspline")
-    if wg["bore_diameter"] / 2.0 >= r_plug - 0.5:
-        raise DesignError("wave.bore_diameter", wg["bore_diameter"],
-                          f"leaves less than 0.5 mm of plug on the minor axis (plug radius {r_plug:.4g} mm)")
+    from .geometry.wave import SHAPES
+    SHAPES[design.wave.shape].check_dimensions(design, wg)
 
 
 def _bolts(section: str, t: dict, r_in: float, r_out: float, inner: str, outer: str) -> None:

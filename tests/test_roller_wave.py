@@ -263,3 +263,23 @@ def test_every_angle_folds_onto_the_quarter(wg):
     rho = wg.radius(phi, 0)[0]
     np.testing.assert_allclose(rho, wg.radius(np.array([np.pi / 2]), 0)[0][0], atol=1e-12)
     assert np.all(np.isfinite(wg.arc_length(phi)))
+
+
+def test_the_shapes_are_named_only_in_their_own_modules():
+    """Adding a wave generator is one module and its keys: no other module branches on a shape's name
+    (the part, its keys, its report lines come through the WaveGenerator hooks)."""
+    import re
+    from pathlib import Path
+
+    import hdgear
+    root = Path(hdgear.__file__).parent
+    own = {root / "geometry" / "wave.py", root / "geometry" / "rollers.py"}
+    names = re.compile(r"""["'](cosine|cam|rollers)["']""")
+    hits = []
+    for path in sorted(root.rglob("*.py")):
+        if path in own:
+            continue
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if names.search(line) and "choices=" not in line:
+                hits.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
+    assert not hits, "\n".join(hits)

@@ -102,6 +102,5 @@ def wave_generator_volume(solution) -> float:
     v = d.resolved_values()["wave"]
     wg = wave_generator(d)
     bore = math.pi * (0.5 * v["bore_diameter"]) ** 2
-    if wg.shape == "rollers":                   # the carrier plate and its rollers
-        return (wg.carrier_area() - bore + wg.count * wg.roller_area()) * v["width"]
-    return (wg.contour_area() - bore) * v["width"]
+    bodies = sum(math.pi * (r_out ** 2 - r_in ** 2) for _, r_out, r_in in wg.bodies())   # a carrier's rollers
+    return (wg.part_area() - bore + bodies) * v["width"]

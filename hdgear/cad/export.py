@@ -487,8 +487,10 @@ def write_dxf(path: Path, profile: Profile, circles: list[tuple[tuple[float, flo
         doc = ezdxf.new("R2010", setup=False)
         doc.units = units.MM
         doc.header["$MEASUREMENT"] = 1
-        for layer, colour in (("PROFILE", 1), ("OUTER", 3), ("HOLES", 5), ("ROLLERS", 4)):
+        for layer, colour in (("PROFILE", 1), ("OUTER", 3), ("HOLES", 5)):
             doc.layers.add(layer, color=colour)
+        for layer in sorted({c[2] for c in circles} - {"PROFILE", "OUTER", "HOLES"}):   # a carrier's ROLLERS
+            doc.layers.add(layer, color=4)
         msp = doc.modelspace()
         attribs = {"layer": "PROFILE"}
         for e in entities:
@@ -516,10 +518,9 @@ def _dxf_circles(solution, name: str) -> list:
     else:
         out.append(((0.0, 0.0), 0.5 * v["wave"]["bore_diameter"], "HOLES"))
         wg = wave_generator(solution.design)
-        if wg.shape == "rollers":               # each roller: its running circle and its pin bore
-            for c in wg.centres():
-                out += [(tuple(map(float, c)), wg.roller_radius, "ROLLERS"),
-                        (tuple(map(float, c)), wg.pin_radius, "HOLES")]
+        for c, r_out, r_in in wg.bodies():      # each further solid (a roller): its outline and its bore
+            out += [(tuple(map(float, c)), r_out, wg.body_label.upper() + "S"),
+                    (tuple(map(float, c)), r_in, "HOLES")]
     return out
 
 
@@ -549,14 +550,14 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
                 yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
         d = solution.design
         wg = wave_generator(d)
-        if wg.shape == "rollers":                   # the carrier's outline, then each roller's circle
-            pieces = wg.carrier_curves()
+        pieces = wg.part_curves()
+        if pieces is not None:                      # exact curves, then each further solid's outline
             for k, piece in enumerate(pieces):
                 yield ("wave_generator", k, piece.tooth, piece.label), piece.polyline(max_chord)[:-1]
-            for j, c in enumerate(wg.centres()):
-                start = c + np.array([wg.roller_radius, 0.0])
-                circle = Arc(c, wg.roller_radius, start, start, True)
-                yield ("wave_generator", len(pieces) + j, j, "roller"), circle.polyline(max_chord)[:-1]
+            for j, (c, r_out, _) in enumerate(wg.bodies()):
+                start = c + np.array([r_out, 0.0])
+                circle = Arc(c, r_out, start, start, True)
+                yield ("wave_generator", len(pieces) + j, j, wg.body_label), circle.polyline(max_chord)[:-1]
             return
         n = int(math.ceil(2 * math.pi * d.derived.a / max_chord))
         t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)

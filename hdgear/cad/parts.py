@@ -297,8 +297,8 @@ def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
     shell.add(planar_face(v["width"], outer.top_loop(), [bore.top_loop()]))
     solid = shell.solid()
     wg = wave_generator(d)
-    if wg.shape == "rollers":
-        return _roller_wave_generator(wg, solid, prof, v, t0, t_fit)
+    if wg.bodies():
+        return _with_bodies(wg, solid, prof, v, t0, t_fit)
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.wave_generator_volume(solution)
     vol = check_solid(solid, "wave generator", v_exact)
@@ -307,13 +307,14 @@ def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
                  "check_s": time.perf_counter() - t0 - t_fit - t_build})
 
 
-def _roller_wave_generator(wg, carrier, prof: Profile, v: dict, t0: float, t_fit: float) -> Part:
-    """The carrier plate and its rollers, each a solid checked on its own, as one compound part."""
+def _with_bodies(wg, carrier, prof: Profile, v: dict, t0: float, t_fit: float) -> Part:
+    """The main body and the wave generator's further solids (:meth:`WaveGenerator.bodies`: a roller
+    carrier's rollers), each a solid checked against its exact volume, as one compound part."""
     width = v["width"]
     rollers = []
-    for k, c in enumerate(wg.centres()):
-        outer = Prism(_circle_loop(c, wg.roller_radius, 0.0, ccw=True), width)
-        pin = Prism(_circle_loop(c, wg.pin_radius, 0.0, ccw=False), width)
+    for c, r_out, r_in in wg.bodies():
+        outer = Prism(_circle_loop(c, r_out, 0.0, ccw=True), width)
+        pin = Prism(_circle_loop(c, r_in, 0.0, ccw=False), width)
         shell = ShellBuilder()
         shell.add_all(outer.faces())
         shell.add_all(pin.faces())
@@ -321,12 +322,13 @@ def _roller_wave_generator(wg, carrier, prof: Profile, v: dict, t0: float, t_fit
         shell.add(planar_face(width, outer.top_loop(), [pin.top_loop()]))
         rollers.append(shell.solid())
     t_build = time.perf_counter() - t0 - t_fit
-    v_carrier = (wg.carrier_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2) * width
-    v_roller = wg.roller_area() * width
-    vol = check_solid(carrier, "wave generator (roller carrier)", v_carrier)
-    vol += sum(check_solid(r, f"wave generator (roller {k})", v_roller) for k, r in enumerate(rollers))
+    v_carrier = (wg.part_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2) * width
+    v_bodies = [math.pi * (r_out ** 2 - r_in ** 2) * width for _, r_out, r_in in wg.bodies()]
+    vol = check_solid(carrier, f"wave generator ({wg.part_label})", v_carrier)
+    vol += sum(check_solid(r, f"wave generator ({wg.body_label} {k})", vb)
+               for k, (r, vb) in enumerate(zip(rollers, v_bodies)))
     shape = compound([carrier] + rollers)
-    return Part("wave_generator", shape, prof, vol, v_carrier + len(rollers) * v_roller,
+    return Part("wave_generator", shape, prof, vol, v_carrier + sum(v_bodies),
                 {"faces": count(shape, TopAbs_FACE), "solids": 1 + len(rollers), "fit_s": t_fit,
                  "build_s": t_build, "check_s": time.perf_counter() - t0 - t_fit - t_build})
 

@@ -187,17 +187,13 @@ def wave_generator_profile(solution, tol: float | None = None, degree: int = 3) 
 
 
 def _arcs_profile(wg, tol: float, dv) -> Profile:
-    """A contour of exact arcs and lines, counter-clockwise, nothing fitted: the roller carrier's
-    plate (its tangent lines and roller pockets; the rollers are solids of their own)."""
-    pieces = wg.carrier_curves()          # exact, chained: each piece starts where the one before ends
-    R = wg.roller_radius
+    """The part's own exact curves (:meth:`WaveGenerator.part_curves`: a roller carrier's tangent lines
+    and roller pockets; its rollers are solids of their own), counter-clockwise, nothing fitted."""
+    pieces = wg.part_curves()             # exact, chained: each piece starts where the one before ends
     return Profile(pieces, name="wave_generator", teeth=0,
                    report={"kind": "exact arcs and lines", "quarters": [], "max_deviation_um": 0.0,
                            "a": dv.a, "b": dv.b, "spline_tol_um": tol * 1e3, "shape": wg.shape,
-                           "contour": wg.contour_kind, "rollers": wg.count, "roller_diameter": 2 * R,
-                           "roller_center_radius": wg.centre_radius,
-                           "roller_centres": [list(map(float, c)) for c in wg.centres()],
-                           "roller_pin_diameter": 2 * wg.pin_radius, "pocket_diameter": 2 * wg.pocket_radius})
+                           "contour": wg.contour_kind, **wg.part_report()})
 
 
 def _ellipse_profile(wg, offset: float, tol: float, dv) -> Profile:

@@ -21,6 +21,7 @@ def run(args) -> int:
 
     from ..design import is_paper_design, load_design
     from ..errors import DesignError
+    from ..geometry.wave import wave_generator
     from ..solution import solve
     from . import out
 
@@ -44,14 +45,9 @@ def run(args) -> int:
           f"r_m = {dv.r_m:.6f}, a = {dv.a:.6f}, b = {dv.b:.6f} mm")
     if design.wave.shape != "ellipse":        # a, b above are then the neutral curve's radii on the axes
         line = f"wave generator: {design.wave.shape}, neutral curve 2π·r_m long, a and b its radii on the axes"
-        cam = design.cam_axes()
-        if cam is not None:
-            line += f"; cam_a = {cam[0]:.6f}, cam_b = {cam[1]:.6f} mm"
-        centre = design.roller_center_radius()
-        if centre is not None:
-            from ..geometry.rollers import roller_count, roller_diameter
-            line += (f"; {roller_count(design)} rollers of {roller_diameter(design):g} mm, centres "
-                     f"{centre:.6f} mm from the axis")
+        own = wave_generator(design).describe()
+        if own:
+            line += f"; {own}"
         out(line)
     out()
     out(f"{'curve':>5} {'arc':>8} {'region':>6} {'roots':>6} {'s from':>9} {'s to':>9} "

@@ -201,6 +201,16 @@ class RollerWave(WaveGenerator):
     shape: ClassVar[str] = "rollers"
     exact_arc_length: ClassVar[bool] = True
     derived_keys: ClassVar[tuple[str, ...]] = ("roller_center_radius",)
+    own_keys: ClassVar[tuple[str, ...]] = ("roller_count", "roller_diameter", "roller_angle_deg",
+                                           "roller_center_radius")
+    key_role: ClassVar[str] = "is a roller wave generator's key"
+    derived_hint: ClassVar[tuple[str, str]] = ("it follows from w0, the roller diameter and the wall",
+                                               "w0_coef or roller_diameter")
+    unused_keys: ClassVar[tuple[str, ...]] = ("bearing_section",)
+    part_label: ClassVar[str] = "roller carrier"
+    mass_note: ClassVar[str] = ("The wave generator here is the roller carrier and its rollers (their pins and "
+                                "bearings are not modelled), each of steel unless the design says otherwise.")
+    body_label: ClassVar[str] = "roller"
     contour_label: ClassVar[str] = "roller-carrier"
     contour_kind: ClassVar[str] = "arcs"
 
@@ -231,6 +241,52 @@ class RollerWave(WaveGenerator):
         dv = design.derived
         return cls(dv.a, dv.b, dv.r_m, roller_count(design), roller_angle(design), 0.5 * roller_diameter(design),
                    0.5 * design.flexspline.d)
+
+    @classmethod
+    def check_keys(cls, design: "Design") -> None:
+        w = design.wave
+        if w.roller_angle_deg is not None and (w.roller_count or 2) == 2:
+            raise DesignError("wave.roller_angle_deg", w.roller_angle_deg,
+                              "is for four rollers (two sit on the major axis); set roller_count = 4 or omit it")
+        if w.bearing_section is not None:
+            raise DesignError("wave.bearing_section", w.bearing_section,
+                              "rollers run on the flexspline's bore directly: there is no flexible bearing")
+
+    @classmethod
+    def key_values(cls, design: "Design") -> dict:
+        out = {"roller_count": roller_count(design), "roller_diameter": roller_diameter(design),
+               "roller_center_radius": cls.from_design(design).centre_radius}
+        if out["roller_count"] == 4:
+            out["roller_angle_deg"] = math.degrees(roller_angle(design))
+        return out
+
+    @classmethod
+    def default_bore(cls, design: "Design") -> float:
+        from ..dimensions import _round
+        return _round(0.5 * roller_diameter(design))            # the carrier is a roller wide
+
+    @classmethod
+    def check_dimensions(cls, design: "Design", wave_values: dict) -> None:
+        """No plug: the carrier's own checks (:meth:`_check_contour`)."""
+
+    def describe(self) -> str:
+        return (f"{self.count} rollers of {2 * self.roller_radius:g} mm, centres {self.centre_radius:.6f} mm "
+                "from the axis")
+
+    def part_curves(self) -> list:
+        return self.carrier_curves()
+
+    def part_area(self) -> float:
+        return self.carrier_area()
+
+    def bodies(self) -> list[tuple[np.ndarray, float, float]]:
+        return [(np.asarray(c, float), self.roller_radius, self.pin_radius) for c in self.centres()]
+
+    def part_report(self) -> dict:
+        return {"rollers": self.count, "roller_diameter": 2 * self.roller_radius,
+                "roller_center_radius": self.centre_radius,
+                "roller_centres": [list(map(float, c)) for c in self.centres()],
+                "roller_pin_diameter": 2 * self.pin_radius, "pocket_diameter": 2 * self.pocket_radius}
 
     @property
     def ring(self) -> RingSolution:

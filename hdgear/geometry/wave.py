@@ -107,6 +107,21 @@ class WaveGenerator(ABC):
     #: ``[wave]`` keys derived from w0 (written to a resolved design, checked if given): a transverse
     #: section of a cup at its own w0 derives them again
     derived_keys: ClassVar[tuple[str, ...]] = ()
+    #: this shape's own ``[wave]`` keys: given for any other shape they are refused (Design.validate)
+    own_keys: ClassVar[tuple[str, ...]] = ()
+    #: what one of its own keys is, for that refusal ("is a cam's semi-axis")
+    key_role: ClassVar[str] = ""
+    #: how its derived keys follow from the others, and what to change instead, for a disagreeing one
+    derived_hint: ClassVar[tuple[str, str]] = ("", "")
+    #: ``[wave]`` keys this shape has no use for: left out of its resolved design
+    unused_keys: ClassVar[tuple[str, ...]] = ()
+    #: the part's name in the report
+    part_label: ClassVar[str] = "plug"
+    #: what the report says of the part's mass
+    mass_note: ClassVar[str] = ("The wave generator is one solid here (plug and bearing section together), so "
+                                "its mass is that of a steel part of its volume.")
+    #: the name of the part's further solids (:meth:`bodies`), in the DXF's layers and the CSV
+    body_label: ClassVar[str] = ""
     #: the part's label in profiles, DXF and CSV
     contour_label: ClassVar[str] = "plug"
     #: what the contour is exactly, for the CAD layer: "ellipse" (a conic, made exactly: contour_axes
@@ -136,6 +151,40 @@ class WaveGenerator(ABC):
     def check(cls, design: "Design") -> None:
         """Refuse a neutral curve this shape cannot make (DesignError naming the key); run by Design.validate."""
         cls.from_design(design)._check_convex(design)
+
+    @classmethod
+    def check_keys(cls, design: "Design") -> None:
+        """Refuse this shape's own keys where they cannot work together (before any geometry); nothing
+        by default. Keys of other shapes and disagreeing derived keys are refused by Design.validate."""
+
+    @classmethod
+    def key_values(cls, design: "Design") -> dict:
+        """This shape's own keys as built (defaults filled in, derived keys computed) for the resolved
+        design; called on a validated design, or to check a derived key. {} by default."""
+        return {}
+
+    @classmethod
+    def default_bore(cls, design: "Design") -> float:
+        """The part's bore diameter when the design gives none, mm (a quarter of m·Zr by default)."""
+        from ..dimensions import _round
+        return _round(0.25 * design.gear.module * design.gear.z_flex)
+
+    @classmethod
+    def check_dimensions(cls, design: "Design", wave_values: dict) -> None:
+        """Refuse part dimensions that leave no part (the plug or cam inside the flexspline and its bearing,
+        the bore inside that); run with the other part dimensions' checks."""
+        dv = design.derived
+        r_plug = dv.b - design.flexspline.d / 2.0 - wave_values["bearing_section"]
+        if r_plug <= 0.0:
+            raise DesignError("wave.bearing_section", wave_values["bearing_section"],
+                              "leaves no wave-generator plug inside the flexspline")
+        if wave_values["bore_diameter"] / 2.0 >= r_plug - 0.5:
+            raise DesignError("wave.bore_diameter", wave_values["bore_diameter"],
+                              f"leaves less than 0.5 mm of plug on the minor axis (plug radius {r_plug:.4g} mm)")
+
+    def describe(self) -> str:
+        """What ``hdgear conjugate`` adds about the shape's own values ("" for none)."""
+        return ""
 
     @classmethod
     def check_part(cls, design: "Design") -> None:
@@ -202,6 +251,24 @@ class WaveGenerator(ABC):
 
     def _check_contour(self, design: "Design") -> None:
         """Refuse a part contour that cannot be made (DesignError naming the key); nothing by default."""
+
+    def part_curves(self) -> list | None:
+        """The part's main body's outline as exact curves (for ``contour_kind == "arcs"``), else None:
+        then the CAD layer makes it from :meth:`contour`."""
+        return None
+
+    def part_area(self) -> float:
+        """The main body's area inside its outline (before the bore), mm², exact."""
+        return self.contour_area()
+
+    def bodies(self) -> list[tuple[np.ndarray, float, float]]:
+        """Further solids of the part, each an annulus (centre, outer radius, inner radius) as wide as
+        the part (the rollers of a roller carrier); none by default."""
+        return []
+
+    def part_report(self) -> dict:
+        """What the CAD report adds about the part; {} by default."""
+        return {}
 
 
 # --------------------------------------------------------------------- neutral plugs
@@ -432,6 +499,13 @@ class CamWave(WaveGenerator):
 
     shape: ClassVar[str] = "cam"
     derived_keys: ClassVar[tuple[str, ...]] = ("cam_a", "cam_b")
+    own_keys: ClassVar[tuple[str, ...]] = ("cam_a", "cam_b")
+    key_role: ClassVar[str] = "is a cam's semi-axis"
+    derived_hint: ClassVar[tuple[str, str]] = (
+        "cam_a = r_m + w0 - (bearing_section + d/2); cam_b keeps the neutral layer's length",
+        "w0_coef, bearing_section or flexspline.d instead")
+    part_label: ClassVar[str] = "cam"
+    mass_note: ClassVar[str] = "The wave generator here is the cam plate alone (the flexible bearing is a bought part)."
     contour_label: ClassVar[str] = "cam"
     contour_kind: ClassVar[str] = "ellipse"
 
@@ -477,6 +551,14 @@ class CamWave(WaveGenerator):
         dv = design.derived
         q = _plug_offset(design)
         return cls(dv.a - q, dv.b - q, q, dv.r_m)
+
+    @classmethod
+    def key_values(cls, design: "Design") -> dict:
+        wg = cls.from_design(design)
+        return {"cam_a": wg.cam_a, "cam_b": wg.cam_b}
+
+    def describe(self) -> str:
+        return f"cam_a = {self.cam_a:.6f}, cam_b = {self.cam_b:.6f} mm"
 
     @classmethod
     def check(cls, design: "Design") -> None:

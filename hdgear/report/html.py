@@ -32,6 +32,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..fileio import atomic_text
+from ..geometry.wave import SHAPES
 
 __all__ = ["write_html_report", "render_html", "CSP", "DEFAULT_DENSITY", "part_densities", "VIEWER_JS"]
 
@@ -418,7 +419,7 @@ def _gear_data(data: dict, design: dict, inspection: dict | None, volumes: dict 
         _count(csd["bolt_count"], "holes") if csd.get("bolt_count") is not None else "")
     add("wave generator", "deformed neutral curve, major axis 2a", r("a"))
     add("wave generator", "deformed neutral curve, minor axis 2b", r("b"))
-    part = {"cam": "cam", "rollers": "roller carrier"}.get(wvd.get("shape"), "plug")
+    part = SHAPES[wvd.get("shape") or "ellipse"].part_label
     add("wave generator", f"{part} bore diameter", wvd.get("bore_diameter"))
     if drows:
         out.append("<h3>Diameters</h3>")
@@ -467,10 +468,7 @@ def _gear_data(data: dict, design: dict, inspection: dict | None, volumes: dict 
         if any(src.startswith("assumed") for _, src in dens.values()):
             out.append(f"<p class=\"note\">Where the design gives no density, steel at "
                        f"{_q(DEFAULT_DENSITY, 'kg/m³', 0)} is assumed. "
-                       + ("The wave generator here is the cam plate alone (the flexible bearing is a bought part)."
-                          if (design.get("wave") or {}).get("shape") == "cam" else
-                          "The wave generator is one solid here (plug and bearing section together), so its mass "
-                          "is that of a steel part of its volume.") + "</p>")
+                       + SHAPES[(design.get("wave") or {}).get("shape") or "ellipse"].mass_note + "</p>")
     else:
         out.append("<p class=\"note\">No volumes were given (cad_report.json), so no masses are shown.</p>")
     out.append("</section>")
