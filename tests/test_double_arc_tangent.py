@@ -290,3 +290,10 @@ def test_the_report_names_the_form_and_its_keys():
     from hdgear.report.report import _tooth_summary
     assert _tooth_summary(dat_design()) == ("double-arc-tangent tooth (rho_a = 0.685, rho_f = 0.785, delta_deg = 6, "
                                             "line_length = 0.15)")
+
+
+def test_tangent_form_parts_are_valid_solids_watertight_stls_and_closed_dxfs(dat, tmp_path):
+    """The same CAD battery as the involute's (tests/test_tooth_forms.py::parts_battery): the flank's
+    line is drawn as an arc of LINE_SAG sagitta in the flexspline's profile."""
+    from test_tooth_forms import parts_battery
+    parts_battery(dat, tmp_path)

@@ -385,6 +385,21 @@ def test_cad_profiles_of_the_involute(involute):
 
 @pytest.mark.full
 def test_involute_parts_are_valid_solids_watertight_stls_and_closed_dxfs(involute, tmp_path):
+    parts_battery(involute, tmp_path)
+
+
+def shape_z_extent(shape):
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box)
+    lo, hi = box.CornerMin(), box.CornerMax()
+    return lo.Z(), hi.Z()
+
+
+def parts_battery(sol, tmp_path):
+    """The flexspline and the circular spline of a solution: valid STEP solids of their exact volume,
+    watertight STLs, closed arc DXFs within the spline tolerance."""
     import ezdxf
     import trimesh
     from OCP.BRepCheck import BRepCheck_Analyzer
@@ -395,9 +410,9 @@ def test_involute_parts_are_valid_solids_watertight_stls_and_closed_dxfs(involut
 
     from hdgear.cad.export import _dxf_circles, dxf_outline, exact_curves, write_dxf, write_step, write_stl
     from hdgear.cad.parts import circular_spline_solid, flexspline_solid
-    d = involute.design
+    d = sol.design
     for name, make in (("flexspline", flexspline_solid), ("circular_spline", circular_spline_solid)):
-        part = make(involute)
+        part = make(sol)
         write_step(part, tmp_path / f"{name}.step")
         reader = STEPControl_Reader()
         assert int(reader.ReadFile(str(tmp_path / f"{name}.step"))) == 1
@@ -406,12 +421,17 @@ def test_involute_parts_are_valid_solids_watertight_stls_and_closed_dxfs(involut
         assert BRepCheck_Analyzer(shape).IsValid()
         props = GProp_GProps()
         BRepGProp.VolumeProperties_s(shape, props, 1e-7, True)
-        assert props.Mass() == pytest.approx(part.exact_volume, rel=1e-6)
+        # the fitted or arc-spline profile may enclose up to its deviation × its length more or less area
+        dev = part.profile.report["max_deviation_um"] * 1e-3
+        perimeter = sum(p.length() for p in part.profile.pieces)
+        width = abs(np.subtract(*np.asarray(shape_z_extent(shape))))
+        assert props.Mass() == pytest.approx(part.exact_volume, abs=max(1e-6 * part.exact_volume,
+                                                                          dev * perimeter * width))
         write_stl(part, tmp_path / f"{name}.stl", 0.01, 20.0)
         mesh = trimesh.load_mesh(tmp_path / f"{name}.stl")
         assert mesh.is_watertight and mesh.is_volume
-        outline = dxf_outline(part.profile, "arcs", exact_curves(involute, name), d.export.spline_tol)
-        write_dxf(tmp_path / f"{name}.dxf", part.profile, _dxf_circles(involute, name), outline=outline)
+        outline = dxf_outline(part.profile, "arcs", exact_curves(sol, name), d.export.spline_tol)
+        write_dxf(tmp_path / f"{name}.dxf", part.profile, _dxf_circles(sol, name), outline=outline)
         assert outline[1]["max_deviation_um"] <= d.export.spline_tol * 1e3 + 1e-6
         ends = []
         for e in ezdxf.readfile(tmp_path / f"{name}.dxf").modelspace().query('*[layer=="PROFILE"]'):
