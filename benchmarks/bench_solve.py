@@ -41,6 +41,11 @@ def main() -> None:
                                                                                     "z_circ": 82},
                                                              tooth={"profile": "involute"}, flexspline={"d": 0.5},
                                                              wave={"w0_coef": 1.0}),
+        # the published common-tangent design (m 0.5, 100/102, cosine w0 = 0.5 mm, radii 0.685/0.785)
+        "tangent m0.5 100/102": default_design().with_changes(
+            name="tangent", gear={"module": 0.5, "z_flex": 100, "z_circ": 102},
+            tooth={"profile": "double-arc-tangent", "rho_a": 0.685, "rho_f": 0.785, "line_length": 0.15},
+            flexspline={"d": 0.5}, wave={"shape": "cosine", "w0_coef": 1.0}),
         # the paper's design on the other wave generators
         "wei2025 cosine": default_design().with_changes(name="cosine", wave={"shape": "cosine"}),
         "wei2025 cam": default_design().with_changes(name="cam", wave={"shape": "cam"}),
@@ -48,6 +53,12 @@ def main() -> None:
         "wei2025 4 rollers": default_design().with_changes(name="rollers4", wave={"shape": "rollers",
                                                                                    "roller_count": 4}),
     }
+    from hdgear.geometry.tooth import forms
+    from hdgear.geometry.wave import SHAPES
+    missing = ((set(forms()) - {d.tooth.profile for d in designs.values()})
+               | (set(SHAPES) - {d.wave.shape for d in designs.values()}))
+    if missing:                                # every tooth form and wave generator is benchmarked
+        sys.exit(f"bench_solve: no design here for {sorted(missing)}: add one")
     print(f"imports (numpy, scipy, hdgear): {t_import * 1e3:.0f} ms\n")
     print(f"{'design':<20} {'kinematics':>10} {'domain':>10} {'CS flank':>10} {'solve':>10} "
           f"{'CS outline':>11} {'roots':>6} {'÷ default':>10}   (median of {args.repeat}, ms)")
