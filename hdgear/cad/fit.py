@@ -1,7 +1,7 @@
 """Least-squares B-spline fits of exact curves, with the deviation measured, not assumed.
 
 This module is numpy/scipy only (no kernel): :mod:`hdgear.cad.wires` turns its
-:class:`~hdgear.geometry.curves.Spline` (:data:`FittedCurve`) into OCC curves. A fit is a clamped B-spline of degree
+:class:`~hdgear.geometry.curves.Spline` into OCC curves. A fit is a clamped B-spline of degree
 ``degree`` with uniform interior knots whose end points are the exact end points
 and whose end tangents are the exact end tangents (so pieces that meet
 tangentially still do after fitting). Parameters are chord-length to start and
@@ -24,14 +24,10 @@ from scipy.interpolate import BSpline
 from ..errors import KernelError
 from ..geometry.curves import Spline
 
-__all__ = ["FittedCurve", "fit_curve", "foot_distances"]
+__all__ = ["fit_curve", "foot_distances"]
 
 #: Exact evaluator: parameters t (n,) → points (n, 2), unit tangents (n, 2).
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-
-#: a fit is a clamped B-spline of hdgear's curve model, carrying the deviation it was measured to
-FittedCurve = Spline
 
 
 def _knots(n_poles: int, degree: int) -> np.ndarray:
@@ -101,7 +97,7 @@ def _chord_params(X: np.ndarray) -> np.ndarray:
 
 
 def fit_curve(evaluate: Evaluator, t0: float, t1: float, tol: float, degree: int = 5,
-              max_poles: int = 40, fit_samples: int = 120, check_samples: int = 1500) -> FittedCurve:
+              max_poles: int = 40, fit_samples: int = 120, check_samples: int = 1500) -> Spline:
     """Fit the exact curve ``evaluate`` on [t0, t1] with the fewest poles that keep it within ``tol``.
 
     Parameters
@@ -143,7 +139,7 @@ def fit_curve(evaluate: Evaluator, t0: float, t1: float, tol: float, degree: int
         spline = BSpline(knots, P, degree)
         # deviation on the check set, guesses from the fit set's corrected parameters
         dev, _ = foot_distances(spline, Xc, np.interp(uc0, u0, u), iters=10)
-        fc = FittedCurve(P, knots, degree, float(dev.max()), check_samples)
+        fc = Spline(P, knots, degree, float(dev.max()), check_samples)
         if fc.deviation <= tol:
             return fc
         if best is None or fc.deviation < best.deviation:

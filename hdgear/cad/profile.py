@@ -34,20 +34,15 @@ from ..geometry.wave import ellipse_offset_points as ellipse_offset
 from ..geometry.wave import wave_generator
 from .fit import fit_curve
 
-__all__ = ["Piece", "Profile", "circular_spline_profile", "flexspline_profile", "wave_generator_profile",
+__all__ = ["Profile", "circular_spline_profile", "flexspline_profile", "wave_generator_profile",
            "ellipse_offset"]
-
-
-#: one edge of a profile: a curve of hdgear's one curve model (a line, an arc, an elliptical arc
-#: or a fitted B-spline; :mod:`hdgear.geometry.curves`)
-Piece = Curve
 
 
 @dataclass
 class Profile:
     """A closed counter-clockwise chain of pieces and what was measured making it."""
 
-    pieces: list[Piece]
+    pieces: list[Curve]
     name: str = ""
     teeth: int = 0
     report: dict = field(default_factory=dict)
@@ -87,7 +82,7 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
     flank = solution.flank
     z = solution.design.gear.z_circ
     tol = solution.design.export.spline_tol if tol is None else tol
-    right: list[Piece] = []
+    right: list[Curve] = []
     rows = []
     for piece in flank.pieces:
         label = piece.label

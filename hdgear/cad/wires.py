@@ -16,8 +16,8 @@ from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
 from OCP.TopoDS import TopoDS_Edge, TopoDS_Vertex
 
 from ..errors import KernelError
-from .fit import FittedCurve
-from .profile import Piece, Profile
+from ..geometry.curves import Curve, Spline
+from .profile import Profile
 
 __all__ = ["vertex", "bspline_curve", "piece_edge", "line_edge", "circle_edge", "ellipse_edge", "profile_edges"]
 
@@ -28,7 +28,7 @@ def vertex(p, z: float = 0.0) -> TopoDS_Vertex:
     return BRepBuilderAPI_MakeVertex(gp_Pnt(float(p[0]), float(p[1]), float(z))).Vertex()
 
 
-def bspline_curve(fc: FittedCurve, z: float = 0.0) -> Geom_BSplineCurve:
+def bspline_curve(fc: Spline, z: float = 0.0) -> Geom_BSplineCurve:
     """The fit as a ``Geom_BSplineCurve`` in the plane at height ``z``."""
     poles = TColgp_Array1OfPnt(1, len(fc.poles))
     for i, (x, y) in enumerate(fc.poles, start=1):
@@ -73,7 +73,7 @@ def ellipse_edge(center, axes: tuple[float, float], v0: TopoDS_Vertex, v1: TopoD
     return _checked(BRepBuilderAPI_MakeEdge(gp_Elips(frame, max(ax, ay), min(ax, ay)), v0, v1), what)
 
 
-def piece_edge(piece: Piece, v0: TopoDS_Vertex, v1: TopoDS_Vertex, z: float = 0.0) -> TopoDS_Edge:
+def piece_edge(piece: Curve, v0: TopoDS_Vertex, v1: TopoDS_Vertex, z: float = 0.0) -> TopoDS_Edge:
     """The edge of one profile piece between two existing vertices."""
     what = piece.label or piece.kind
     if piece.kind == "line":

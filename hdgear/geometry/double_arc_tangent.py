@@ -57,8 +57,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import DesignError
-from .curves import Line
-from .tooth import FlankArc, FlankSpan, ToothForm, flank_arc
+from .curves import Arc, Line
+from .tooth import FlankSpan, ToothForm, flank_arc
 
 if TYPE_CHECKING:
     from ..design import Design
@@ -199,14 +199,14 @@ class DoubleArcTangentTooth(ToothForm):
             return (convex, concave)
         return (convex, Line(self.B1, self.B2, label="line"), concave)
 
-    def flank_arcs(self) -> tuple[FlankArc, ...]:
+    def flank_arcs(self) -> tuple[Arc, ...]:
         d = self.delta
         convex = flank_arc((self.Xa, self.Ya), self.rho_a, self.alpha_a, d, "convex")
         concave = flank_arc((self.Xf, self.Yf), self.rho_f, math.pi + d, math.pi + self.alpha_f, "concave")
         line = self._line_arc()
         return (convex, concave) if line is None else (convex, line, concave)
 
-    def _line_arc(self) -> FlankArc | None:
+    def _line_arc(self) -> Arc | None:
         """The line B1 → B2 as an arc of sagitta LINE_SAG, centred on the space's side (None for L = 0)."""
         L = self.line_length
         if L <= 0.0:

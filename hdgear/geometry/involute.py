@@ -54,8 +54,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import DesignError, SolverError
-from .curves import Involute
-from .tooth import FlankArc, FlankSpan, ToothForm, flank_arc
+from .curves import Arc, Involute
+from .tooth import FlankSpan, ToothForm, flank_arc
 
 if TYPE_CHECKING:
     from ..design import Design
@@ -238,7 +238,7 @@ class InvoluteTooth(ToothForm):
         return tuple(out + [self.involute(), self._arc_spline[0][-1]])
 
     # ------------------------------------------------------------------ the arc spline
-    def flank_arcs(self) -> tuple[FlankArc, ...]:
+    def flank_arcs(self) -> tuple[Arc, ...]:
         return self._arc_spline[0]
 
     @property
@@ -246,7 +246,7 @@ class InvoluteTooth(ToothForm):
         return self._arc_spline[1]
 
     @cached_property
-    def _arc_spline(self) -> tuple[tuple[FlankArc, ...], float]:
+    def _arc_spline(self) -> tuple[tuple[Arc, ...], float]:
         out = []
         if self.L_t > 0.0:
             out.append(flank_arc(self.q_t, self.r_t, self.a_t0, self.a_t0 - self.L_t / self.r_t, "tip-fillet"))
@@ -257,7 +257,7 @@ class InvoluteTooth(ToothForm):
         return tuple(out), dev
 
 
-def _arc_through(P0, T0, P1, label: str) -> FlankArc:
+def _arc_through(P0, T0, P1, label: str) -> Arc:
     """The arc that leaves P0 along T0 and ends at P1 (convex: turning clockwise, as the involute does)."""
     v = P1 - P0
     cross = T0[0] * v[1] - T0[1] * v[0]
@@ -269,7 +269,7 @@ def _arc_through(P0, T0, P1, label: str) -> FlankArc:
     return flank_arc(c, abs(1.0 / kappa), a0, a1, label)       # convex (clockwise) where kappa < 0
 
 
-def _biarc(P0, T0, P1, T1) -> list[FlankArc]:
+def _biarc(P0, T0, P1, T1) -> list[Arc]:
     """Two tangent arcs from (P0, T0) to (P1, T1), joined at the equal-tangent-length point."""
     v = P1 - P0
     t = T0 + T1
@@ -279,7 +279,7 @@ def _biarc(P0, T0, P1, T1) -> list[FlankArc]:
     return [_arc_through(P0, T0, J, "involute"), _arc_through(P1, -T1, J, "involute")]
 
 
-def _arc_distance(arc: FlankArc, P: np.ndarray) -> np.ndarray:
+def _arc_distance(arc: Arc, P: np.ndarray) -> np.ndarray:
     """Distance of points (n, 2) from the arc (its circle within its span, else its nearer end), mm."""
     c = np.asarray(arc.center)
     ang = np.arctan2(P[:, 1] - c[1], P[:, 0] - c[0])
@@ -289,7 +289,7 @@ def _arc_distance(arc: FlankArc, P: np.ndarray) -> np.ndarray:
     return np.where(inside, np.abs(np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) - arc.radius), to_end)
 
 
-def _biarc_spline(tooth: InvoluteTooth, s0: float, s1: float, tol: float) -> tuple[list[FlankArc], float]:
+def _biarc_spline(tooth: InvoluteTooth, s0: float, s1: float, tol: float) -> tuple[list[Arc], float]:
     """The involute on [s0, s1] as biarcs on equal spans, doubled until every exact sample is within tol.
 
     Returns the arcs and the largest distance measured (17 exact points per span); SolverError if

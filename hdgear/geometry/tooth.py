@@ -46,7 +46,7 @@ from .curves import Arc, Curve
 if TYPE_CHECKING:
     from ..design import Design
 
-__all__ = ["ToothForm", "FlankSpan", "FlankArc", "flank_arc", "is_convex", "DoubleArcTooth", "tooth_form",
+__all__ = ["ToothForm", "FlankSpan", "flank_arc", "is_convex", "DoubleArcTooth", "tooth_form",
            "form_class", "forms"]
 
 
@@ -57,10 +57,6 @@ class FlankSpan:
     name: str
     s0: float
     s1: float
-
-
-#: a flank arc is an :class:`~hdgear.geometry.curves.Arc` of hdgear's one curve model, in S1
-FlankArc = Arc
 
 
 def flank_arc(center, radius: float, start: float, end: float, label: str) -> Arc:
@@ -141,7 +137,7 @@ class ToothForm(ABC):
         :meth:`evaluate` (a test holds every form to that)."""
 
     @abstractmethod
-    def flank_arcs(self) -> tuple[FlankArc, ...]:
+    def flank_arcs(self) -> tuple[Arc, ...]:
         """The right flank from A to C as circular arcs, each ending where the next starts."""
 
     @property
@@ -233,7 +229,7 @@ class DoubleArcTooth(ToothForm):
     def flank_curves(self) -> tuple[Curve, ...]:
         return self.flank_arcs()                       # the double arc's arcs are exact
 
-    def flank_arcs(self) -> tuple[FlankArc, ...]:
+    def flank_arcs(self) -> tuple[Arc, ...]:
         (ca, ra, a_A, a_B), (cf, rf, f_B, f_C) = self.arcs()
         return (flank_arc(ca, ra, a_A, a_B, "convex"), flank_arc(cf, rf, f_B, f_C, "concave"))
 
