@@ -123,7 +123,8 @@ class Curve:
         return self.at(self.length())[1][0]
 
     def area_term(self) -> float:
-        """∫ (x dy − y dx)/2 along the curve (mm²), by 16-point Gauss–Legendre per node interval."""
+        """∫ (x dy − y dx)/2 along the curve (mm²): 16-point Gauss–Legendre on 8 equal parameter intervals
+        (closed forms for lines and arcs, the chord sum for samples)."""
         u = np.linspace(0.0, 1.0, 9)
         a, b = u[:-1, None], u[1:, None]
         uu = (0.5 * (b - a) * _GL_X + 0.5 * (a + b)).ravel()
