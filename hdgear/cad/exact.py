@@ -17,7 +17,8 @@ import numpy as np
 
 from ..geometry.wave import EllipseWave, wave_generator
 
-__all__ = ["circular_spline_volume", "flexspline_volume", "wave_generator_volume", "ellipse_offset_area",
+__all__ = ["circular_spline_volume", "flexspline_volume", "wave_generator_volume", "wave_generator_volumes",
+           "ellipse_offset_area",
            "revolved_volume", "flexspline_body_profile", "relief_volume"]
 
 
@@ -97,10 +98,15 @@ def ellipse_offset_area(a: float, b: float, delta: float) -> float:
     return EllipseWave(a, b, plug_offset=delta).contour_area()
 
 
-def wave_generator_volume(solution) -> float:
+def wave_generator_volumes(solution) -> tuple[float, list[float]]:
+    """The wave generator's main body (bore taken off) and each further solid (a carrier's rollers), mm³."""
     d = solution.design
     v = d.resolved_values()["wave"]
     wg = wave_generator(d)
-    bore = math.pi * (0.5 * v["bore_diameter"]) ** 2
-    bodies = sum(math.pi * (r_out ** 2 - r_in ** 2) for _, r_out, r_in in wg.bodies())   # a carrier's rollers
-    return (wg.part_area() - bore + bodies) * v["width"]
+    main = (wg.part_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2) * v["width"]
+    return main, [math.pi * (r_out ** 2 - r_in ** 2) * v["width"] for _, r_out, r_in in wg.bodies()]
+
+
+def wave_generator_volume(solution) -> float:
+    main, bodies = wave_generator_volumes(solution)
+    return main + sum(bodies)

@@ -546,8 +546,7 @@ def write_csv(path: Path, solution, per_mm: float = 200.0, max_chord: float = 0.
     def blocks():
         for outline in (solution.circular_spline_outline(per_mm), solution.flexspline_outline()):
             for k, seg in enumerate(outline.segments):
-                pts = seg.points if seg.kind == "curve" else seg.polyline(max_chord)
-                yield (outline.name, k, seg.tooth, seg.label), pts[:-1]
+                yield (outline.name, k, seg.tooth, seg.label), seg.polyline(max_chord)[:-1]   # samples: their nodes
         d = solution.design
         wg = wave_generator(d)
         pieces = wg.part_curves()

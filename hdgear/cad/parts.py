@@ -288,17 +288,11 @@ def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
     t_fit = time.perf_counter() - t0
     v = d.resolved_values()["wave"]
     verts, edges = profile_edges(prof, 0.0)
-    outer = Prism([(e, True) for e in edges], v["width"])
-    bore = Prism(_circle_loop((0, 0), 0.5 * v["bore_diameter"], 0.0, ccw=False), v["width"])
-    shell = ShellBuilder()
-    shell.add_all(outer.faces())
-    shell.add_all(bore.faces())
-    shell.add(planar_face(0.0, outer.loop, [bore.loop]), reverse=True)
-    shell.add(planar_face(v["width"], outer.top_loop(), [bore.top_loop()]))
-    solid = shell.solid()
+    solid = _holed_plate([(e, True) for e in edges], _circle_loop((0, 0), 0.5 * v["bore_diameter"], 0.0, ccw=False),
+                         v["width"])
     wg = wave_generator(d)
     if wg.bodies():
-        return _with_bodies(wg, solid, prof, v, t0, t_fit)
+        return _with_bodies(solution, wg, solid, prof, v["width"], t0, t_fit)
     t_build = time.perf_counter() - t0 - t_fit
     v_exact = exact.wave_generator_volume(solution)
     vol = check_solid(solid, "wave generator", v_exact)
@@ -307,23 +301,25 @@ def wave_generator_solid(solution, profile: Profile | None = None) -> Part:
                  "check_s": time.perf_counter() - t0 - t_fit - t_build})
 
 
-def _with_bodies(wg, carrier, prof: Profile, v: dict, t0: float, t_fit: float) -> Part:
+def _holed_plate(outer_loop: Loop, hole_loop: Loop, width: float):
+    """A prism of ``width`` on a counter-clockwise outer loop with one clockwise hole (a plug, a cam plate,
+    a carrier with its bore, a roller with its pin bore)."""
+    outer, hole = Prism(outer_loop, width), Prism(hole_loop, width)
+    shell = ShellBuilder()
+    shell.add_all(outer.faces())
+    shell.add_all(hole.faces())
+    shell.add(planar_face(0.0, outer.loop, [hole.loop]), reverse=True)
+    shell.add(planar_face(width, outer.top_loop(), [hole.top_loop()]))
+    return shell.solid()
+
+
+def _with_bodies(solution, wg, carrier, prof: Profile, width: float, t0: float, t_fit: float) -> Part:
     """The main body and the wave generator's further solids (:meth:`WaveGenerator.bodies`: a roller
     carrier's rollers), each a solid checked against its exact volume, as one compound part."""
-    width = v["width"]
-    rollers = []
-    for c, r_out, r_in in wg.bodies():
-        outer = Prism(_circle_loop(c, r_out, 0.0, ccw=True), width)
-        pin = Prism(_circle_loop(c, r_in, 0.0, ccw=False), width)
-        shell = ShellBuilder()
-        shell.add_all(outer.faces())
-        shell.add_all(pin.faces())
-        shell.add(planar_face(0.0, outer.loop, [pin.loop]), reverse=True)
-        shell.add(planar_face(width, outer.top_loop(), [pin.top_loop()]))
-        rollers.append(shell.solid())
+    rollers = [_holed_plate(_circle_loop(c, r_out, 0.0, ccw=True), _circle_loop(c, r_in, 0.0, ccw=False), width)
+               for c, r_out, r_in in wg.bodies()]
     t_build = time.perf_counter() - t0 - t_fit
-    v_carrier = (wg.part_area() - math.pi * (0.5 * v["bore_diameter"]) ** 2) * width
-    v_bodies = [math.pi * (r_out ** 2 - r_in ** 2) * width for _, r_out, r_in in wg.bodies()]
+    v_carrier, v_bodies = exact.wave_generator_volumes(solution)
     vol = check_solid(carrier, f"wave generator ({wg.part_label})", v_carrier)
     vol += sum(check_solid(r, f"wave generator ({wg.body_label} {k})", vb)
                for k, (r, vb) in enumerate(zip(rollers, v_bodies)))

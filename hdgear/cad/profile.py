@@ -66,9 +66,6 @@ def _arc(center, radius, start, end, ccw, label, tooth=-1) -> Arc:
                bool(ccw), label=label, tooth=tooth)
 
 
-_rot = rotation
-
-
 def _polar(r: float, a: float) -> np.ndarray:
     return np.array([r * np.cos(a), r * np.sin(a)])
 
@@ -109,13 +106,13 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
     root = _arc((0, 0), flank.r_ded, left[-1].end, right[-1].end, True, "root-land")
     down = [p.reversed() for p in reversed(right)]
     psi_add = float(np.arctan2(right[0].start[1], right[0].start[0]))
-    tip = _arc((0, 0), flank.r_add, down[-1].end, _rot(pitch) @ left[0].start, True, "tip-land")
+    tip = _arc((0, 0), flank.r_add, down[-1].end, rotation(pitch) @ left[0].start, True, "tip-land")
     # space j: its left flank (starting on the tip circle at angle j·pitch − psi_add) … the tip land
     # after it; the per-tooth end faces are cut along radial lines from these existing vertices
     unit = left + [root] + down + [tip]
     pieces = []
     for j in range(z):
-        R = _rot(j * pitch)
+        R = rotation(j * pitch)
         pieces.extend(p.transformed(R, tooth=j) for p in unit)
     prof = Profile(pieces, name="circular_spline", teeth=z)
     poles = sum(r["poles"] for r in rows if r["label"] != "flank:radial")

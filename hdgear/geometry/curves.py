@@ -200,6 +200,17 @@ class Curve:
         return (0.5 * (b - a)[:, None] * _GL_W * speed).sum(axis=1)
 
 
+def _with_rows(points: np.ndarray, first=None, last=None) -> np.ndarray:
+    """A copy of ``points`` with its first and/or last row replaced (a spline's end poles, a sampled
+    curve's end nodes: the curve's ends)."""
+    p = points.copy()
+    if first is not None:
+        p[0] = first
+    if last is not None:
+        p[-1] = last
+    return p
+
+
 def _map(R, t, p):
     q = np.asarray(R) @ np.asarray(p, float)
     return q if t is None else q + t
@@ -547,12 +558,7 @@ class Spline(Curve):
         return replace(self, poles=self.poles[::-1].copy(), knots=(1.0 - self.knots[::-1]).copy())
 
     def with_ends(self, start=None, end=None):
-        p = self.poles.copy()
-        if start is not None:
-            p[0] = start
-        if end is not None:
-            p[-1] = end
-        return replace(self, poles=p)
+        return replace(self, poles=_with_rows(self.poles, start, end))
 
 
 @dataclass(frozen=True, eq=False)
@@ -626,12 +632,7 @@ class Samples(Curve):
         return replace(self, nodes_xy=self.nodes_xy[::-1].copy(), nodes_t=-self.nodes_t[::-1])
 
     def with_ends(self, start=None, end=None):
-        p = self.nodes_xy.copy()
-        if start is not None:
-            p[0] = start
-        if end is not None:
-            p[-1] = end
-        return replace(self, nodes_xy=p)
+        return replace(self, nodes_xy=_with_rows(self.nodes_xy, start, end))
 
 
 def chain(curves: list[Curve], closed: bool = True) -> list[Curve]:

@@ -37,7 +37,7 @@ The part that is made (the ``wave_generator`` part) is the carrier and its rolle
 * every roller a cylinder of the running diameter with a pin bore of :data:`PIN_FRACTION` of it;
 * the carrier a plate as wide as the rollers, its outline the rollers' common tangents moved in
   by a running clearance c = :data:`POCKET_CLEARANCE`·R_r and, around each roller, a pocket of
-  radius R_r + c (exact lines and arcs, :meth:`RollerWave.carrier_curves`); the rollers stand out
+  radius R_r + c (exact lines and arcs, :meth:`RollerWave.part_curves`); the rollers stand out
   of their pockets toward the wall, which only they touch. Pins, bearings and the carrier's
   axial plates are not modelled.
 
@@ -273,12 +273,6 @@ class RollerWave(WaveGenerator):
         return (f"{self.count} rollers of {2 * self.roller_radius:g} mm, centres {self.centre_radius:.6f} mm "
                 "from the axis")
 
-    def part_curves(self) -> list:
-        return self.carrier_curves()
-
-    def part_area(self) -> float:
-        return self.carrier_area()
-
     def bodies(self) -> list[tuple[np.ndarray, float, float]]:
         return [(np.asarray(c, float), self.roller_radius, self.pin_radius) for c in self.centres()]
 
@@ -446,7 +440,7 @@ class RollerWave(WaveGenerator):
         """Each roller's pin bore radius, PIN_FRACTION·R_r, mm."""
         return PIN_FRACTION * self.roller_radius
 
-    def carrier_curves(self) -> list:
+    def part_curves(self) -> list:
         """The carrier plate's outline counter-clockwise, exact: the common tangents moved in by the
         clearance c (lines at R_r − c from the centres' edges) and, around each roller, the pocket
         of radius R_r + c on the carrier's side (clockwise arcs, label ``"roller-pocket"``)."""
@@ -465,9 +459,9 @@ class RollerWave(WaveGenerator):
                     Arc(np.asarray(Cs[k], float), P, q[k], p[k], False, label="roller-pocket", tooth=2 * k + 1)]
         return chain(out)
 
-    def carrier_area(self) -> float:
+    def part_area(self) -> float:
         """The carrier plate's area inside its outline (bore not taken off), mm²: exact."""
-        return sum(c.area_term() for c in self.carrier_curves())
+        return sum(c.area_term() for c in self.part_curves())
 
     def roller_area(self) -> float:
         """One roller's cross-section, π(R_r² − r_pin²), mm²."""
