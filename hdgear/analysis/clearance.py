@@ -180,31 +180,32 @@ class ClearanceEngine:
     def signed_distance_to_cs(self, P: np.ndarray) -> np.ndarray:
         """Signed distance of points (gear frame of space 0) to the circular spline's bore, (n,).
 
-        Positive in the bore (free space), negative inside the circular spline.
+        Positive in the bore (free space), negative inside the circular spline. The candidates are the
+        two segments at each of the point's four nearest vertices, measured together as (n, 8) arrays
+        (one pass over memory instead of eight); the first nearest wins a tie.
         """
         W = self._polyline
         d, L, nrm = self._segments
+        last = len(W) - 2
         _, near = self._tree.query(P, k=4)
-        best = np.full(len(P), np.inf)
-        sign = np.zeros(len(P))
-        for seg in [near[:, j] + o for j in range(near.shape[1]) for o in (-1, 0)]:
-            seg = np.clip(seg, 0, len(W) - 2)
-            v = P - W[seg]
-            u = np.einsum("ij,ij->i", v, d[seg]) / (L[seg] ** 2)
-            uc = np.clip(u, 0.0, 1.0)
-            foot = W[seg] + uc[:, None] * d[seg]
-            dist = np.linalg.norm(P - foot, axis=1)
-            s = np.einsum("ij,ij->i", v, nrm[seg])
-            # at a shared vertex use the two normals' bisector (the pseudo-normal)
-            at_vertex = (u <= 0.0) | (u >= 1.0)
-            if at_vertex.any():
-                other = np.clip(np.where(u <= 0.0, seg - 1, seg + 1), 0, len(W) - 2)
-                pn = nrm[seg] + nrm[other]
-                s = np.where(at_vertex, np.einsum("ij,ij->i", P - foot, pn), s)
-            better = dist < best
-            best = np.where(better, dist, best)
-            sign = np.where(better, s, sign)
-        return np.where(sign < 0.0, -best, best)
+        seg = np.clip(np.stack([near - 1, near], axis=2).reshape(len(P), -1), 0, last)
+        Px, Py = P[:, :1], P[:, 1:]
+        vx, vy = Px - W[seg, 0], Py - W[seg, 1]
+        dx, dy = d[seg, 0], d[seg, 1]
+        u = (vx * dx + vy * dy) / (L[seg] ** 2)
+        uc = np.clip(u, 0.0, 1.0)
+        ex, ey = Px - (W[seg, 0] + uc * dx), Py - (W[seg, 1] + uc * dy)      # from the foot to the point
+        dist = np.sqrt(ex * ex + ey * ey)
+        s = vx * nrm[seg, 0] + vy * nrm[seg, 1]
+        # at a shared vertex use the two normals' bisector (the pseudo-normal)
+        at_vertex = (u <= 0.0) | (u >= 1.0)
+        if at_vertex.any():
+            other = np.clip(np.where(u <= 0.0, seg - 1, seg + 1), 0, last)
+            s = np.where(at_vertex, ex * (nrm[seg, 0] + nrm[other, 0]) + ey * (nrm[seg, 1] + nrm[other, 1]), s)
+        rows = np.arange(len(P))
+        k = np.argmin(dist, axis=1)
+        best = dist[rows, k]
+        return np.where(s[rows, k] < 0.0, -best, best)
 
     def signed_distance_near(self, P: np.ndarray, bound: float) -> np.ndarray:
         """:meth:`signed_distance_to_cs` for the points less than ``bound`` inside the circular spline's
