@@ -118,3 +118,31 @@ def test_root_and_tip_clearances_are_the_radial_clearances_at_the_major_axis(set
     d = solution.design
     assert c.tip[0] == pytest.approx(d.dedendum_clearance, abs=2e-3)
     assert c.root[0] == pytest.approx(d.addendum_clearance, abs=5e-3)
+
+
+@pytest.mark.parametrize("bound", [0.01, 0.05])
+def test_distance_near_the_ring_is_exact_below_its_bound_and_a_lower_bound_above(setup, bound):
+    """signed_distance_near skips the search for points whose grid bound (a node's exact distance less the
+    step to it) is above ``bound``: every value at or below ``bound`` must be the exact distance, every
+    other value above ``bound`` and no more than the exact one. The points fill space 0 and its teeth,
+    both sides of the bore, and run off the grid."""
+    asm, eng, _, _ = setup
+    rng = np.random.default_rng(7)
+    a = rng.uniform(-1.3, 1.3, 40_000) * asm.pitch_circ
+    r = rng.uniform(asm.r_add - 0.2, asm.r_ded + 0.3, a.size)
+    P = np.stack([r * np.cos(a), r * np.sin(a)], -1)
+    exact = eng.signed_distance_to_cs(P)
+    got = eng.signed_distance_near(P, bound)
+    low = (got <= bound) | (exact <= bound)
+    assert np.array_equal(got[low], exact[low])
+    assert (got[~low] > bound).all() and (got[~low] <= exact[~low]).all()
+    # the grid itself: a bound everywhere on it, and tight to its step
+    lo, shape, grid = eng._grid
+    ij = np.rint((P - lo) / 0.01).astype(int)
+    on = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
+    node = lo + ij[on] * 0.01
+    lower = grid[ij[on, 0], ij[on, 1]] - np.linalg.norm(P[on] - node, axis=1)
+    assert on.mean() > 0.5 and (lower <= exact[on] + 1e-12).all()
+    assert (exact[on] - lower).max() <= 0.01 * np.sqrt(2) + 1e-12
+    # and it saves work: most of the points near the tip circle that are far from the bore are skipped
+    assert ((got > bound) & (got < exact)).sum() > 0.2 * (exact > bound).sum()

@@ -65,6 +65,10 @@ from scipy.spatial import cKDTree
 from ..geometry.tooth import is_convex
 from .assembly import Assembly, AssembledState
 
+#: Spacing of the grid of exact distances that gives :meth:`ClearanceEngine.signed_distance_near` its
+#: lower bounds, mm (a point's bound is at most GRID_STEP/√2 below its distance).
+GRID_STEP = 0.01
+
 __all__ = ["ToothClearance", "ClearanceEngine"]
 
 
@@ -215,8 +219,35 @@ class ClearanceEngine:
         below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag
         near = below < bound
         out = below.copy()
-        out[near] = self.signed_distance_to_cs(P[near])
+        Q = P[near]
+        # a second lower bound, from the grid of exact distances: the signed distance changes by no more
+        # than the step from a grid node to the point (it is 1-Lipschitz), so a node's distance less that
+        # step is one; a point whose bound is above ``bound`` needs no search (about half of them)
+        lo, shape, grid = self._grid
+        ij = np.rint((Q - lo) / GRID_STEP).astype(int)
+        inside = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
+        ij = np.clip(ij, 0, shape - 1)
+        e = Q - (lo + ij * GRID_STEP)
+        lower = grid[ij[:, 0], ij[:, 1]] - np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+        skip = inside & (lower > bound)
+        value = lower.copy()
+        value[~skip] = self.signed_distance_to_cs(Q[~skip])
+        out[near] = value
         return out
+
+    @cached_property
+    def _grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(corner, shape, exact signed distances) of a grid of step GRID_STEP over space 0 and its two
+        tooth sides (the window within a pitch of +X, 0.1 mm around it). The window runs on half a space
+        past that each way, so no point of the grid is nearest one of its open ends, where the distance's
+        sign would jump."""
+        W = self.window
+        W = W[np.abs(np.arctan2(W[:, 1], W[:, 0])) <= self.asm.pitch_circ]
+        lo, hi = W.min(axis=0) - 0.1, W.max(axis=0) + 0.1
+        shape = np.ceil((hi - lo) / GRID_STEP).astype(int) + 1
+        axes = [lo[k] + GRID_STEP * np.arange(shape[k]) for k in range(2)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
+        return lo, shape, self.signed_distance_to_cs(nodes).reshape(shape)
 
     # ------------------------------------------------------------------ one state
     def evaluate(self, state: AssembledState) -> ToothClearance:

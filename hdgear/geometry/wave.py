@@ -356,16 +356,15 @@ class EllipseWave(_PlugWave):
     def radius(self, phi, order: int = 2):
         phi = np.asarray(phi, dtype=float)
         k = self.a * self.a - self.b * self.b
-        s2, c2 = np.sin(2.0 * phi), np.cos(2.0 * phi)
         D = self.b * self.b + k * np.sin(phi) ** 2
-        D1 = k * s2
         ab = self.a * self.b
         rho = ab / np.sqrt(D)
         out = [rho]
-        if order >= 1:
+        if order >= 1:                      # the double angle's sine and cosine only when asked for
+            D1 = k * np.sin(2.0 * phi)
             out.append(-0.5 * ab * D ** -1.5 * D1)
         if order >= 2:
-            D2 = 2.0 * k * c2
+            D2 = 2.0 * k * np.cos(2.0 * phi)
             out.append(ab * (0.75 * D ** -2.5 * D1 * D1 - 0.5 * D ** -1.5 * D2))
         return out
 
