@@ -295,14 +295,14 @@ def test_only_the_3d_check_sees_a_relief_that_undercuts_between_sections(monkeyp
 
 
 def test_the_3d_check_cuts_a_coned_band_to_the_teeth_that_reach_the_ring():
-    """The coned band cut to the teeth that can reach the circular spline intersects the ring as the
-    whole band does: the same volume, depth and pieces, on a straight coarse cup that interferes; both
+    """The coned band cut to the teeth that can reach the circular spline (C-shaped windows, and the
+    teeth's tops alone, which the check uses) intersects the ring as the whole band does: the same volume, depth and pieces, on a straight coarse cup that interferes; both
     lobes, and one lobe counted twice (as for a state symmetric under a half turn: this one is, to the
     7 nm of its rotation relation). Every tooth left out lies inside the ring's tip circle in every
     section, or its twin is checked."""
     from hdgear.analysis.assembly import Assembly, mesh_period
     from hdgear.analysis.check import SAG_PER_TOLERANCE, coned_sections
-    from hdgear.mesh.interference3d import ManifoldCheck
+    from hdgear.mesh.interference3d import ManifoldCheck, _levels
 
     sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"coning": "none"},
                                                                       check={"sections": 3}))
@@ -323,10 +323,24 @@ def test_the_3d_check_cuts_a_coned_band_to_the_teeth_that_reach_the_ring():
         left_out = np.setdiff1d(np.arange(N), kept)
         reach = np.hypot(outline[:, left_out, 0], outline[:, left_out, 1]).max(axis=0) > check.r_tip - tol
         assert np.isin((left_out[reach] + N // 2) % N, kept).all() if sym else not reach.any()
-        cut = check.intersect(theta, outline, wall, sym, asm.z_flex)
-        assert cut.depth == pytest.approx(whole.depth, abs=1e-6)
-        assert cut.volume == pytest.approx(whole.volume, rel=1e-4)
-        assert sorted(map(key, cut.pieces)) == sorted(map(key, whole.pieces))
+        windowed = check._measure(theta, check.ring ^ check.windowed_band(outline, wall, windows), copies,
+                                  levels=_levels(outline[..., 2]))
+        # the tooth tops (what intersect uses): each tooth that reaches, from a point inside the tip circle
+        # less twice the tolerance in every section to another; every point left out is inside it too
+        caps, copies = check.tooth_caps(outline, asm.z_flex, sym)
+        assert copies == (2.0 if sym else 1.0)
+        r = np.hypot(outline[..., 0], outline[..., 1]).max(axis=0)
+        inner = check.r_tip - 2.0 * tol
+        assert all(r[o[0]] < inner and r[o[-1]] < inner for o in caps)
+        kept = np.concatenate(caps)
+        assert len(kept) < 0.7 * len(np.concatenate([o for o, _ in windows]))
+        left_out = np.setdiff1d(np.arange(N), kept)
+        assert np.isin((left_out[r[left_out] > inner] + N // 2) % N, kept).all() if sym else \
+            not (r[left_out] > inner).any()
+        for cut in (windowed, check.intersect(theta, outline, wall, sym, asm.z_flex)):
+            assert cut.depth == pytest.approx(whole.depth, abs=1e-6)
+            assert cut.volume == pytest.approx(whole.volume, rel=1e-4)
+            assert sorted(map(key, cut.pieces)) == sorted(map(key, whole.pieces))
 
 
 def test_a_relieved_tooth_out_of_mesh_gets_a_bound_and_every_tooth_in_mesh_its_exact_clearance(coarse_relief):

@@ -285,6 +285,46 @@ class ManifoldCheck:
             out.append((o, w[np.argsort(rel[w])]))
         return out, copies
 
+    def tooth_caps(self, outlines: np.ndarray, teeth: int, symmetric: bool) -> tuple[list[np.ndarray], float] | None:
+        """The tops of the teeth of a coned band that can reach the ring: ([outline indices per tooth],
+        copies), or None when a tooth's top cannot be cut off (then :meth:`reach_windows` is used).
+
+        A tooth reaches the ring when one of its points lies outside the ring's tip circle less the
+        tolerance in some section (as in :meth:`reach_windows`). Its top is its run of outline points
+        outside that circle less twice the tolerance in some section, with one more point at each end:
+        those two lie inside it in every section, and so does the straight edge that closes the top
+        between them, and the ruled quads of that edge between sections (a disc is convex), where the
+        ring has no material. Only the top can meet the ring; it holds about half of the C-shaped
+        window's points, and manifold3d builds and intersects it in about half the time.
+        ``symmetric``: the teeth of the first half turn are kept and counted twice, if their twins
+        reach the ring as they do.
+        """
+        L, N, _ = outlines.shape
+        if teeth < 4 or N % teeth:
+            return None
+        per = N // teeth
+        r = np.hypot(outlines[..., 0], outlines[..., 1]).reshape(L, teeth, per).max(axis=0)   # (teeth, per)
+        reach = r.max(axis=1) > self.r_tip - self.tolerance
+        copies = 1.0
+        if symmetric and teeth % 2 == 0 and np.array_equal(reach[: teeth // 2], reach[teeth // 2:]):
+            reach[teeth // 2:] = False
+            copies = 2.0
+        above = r > self.r_tip - 2.0 * self.tolerance
+        caps = []
+        for i in np.nonzero(reach)[0]:
+            k = np.nonzero(above[i])[0]
+            a, b = int(k[0]) - 1, int(k[-1]) + 1
+            if a < 0 or b >= per:
+                return None
+            caps.append(i * per + np.arange(a, b + 1))
+        return caps, copies
+
+    def capped_band(self, outlines: np.ndarray, caps) -> m3.Manifold:
+        """The tops of the teeth (:meth:`tooth_caps`), each joined section to section by ruled quads and
+        capped at both ends, as one manifold."""
+        return _checked(m3.Manifold(_ruled_mesh([((outlines[:, o], "tooth top"), []) for o in caps])),
+                        "building the coned flexspline band's tooth tops")
+
     def windowed_band(self, outlines: np.ndarray, walls: np.ndarray, windows) -> m3.Manifold:
         """The C-shaped pieces of a coned band (:meth:`reach_windows`), each joined section to section
         by ruled quads and capped at both ends, as one manifold."""
@@ -308,11 +348,17 @@ class ManifoldCheck:
         if np.ndim(outline) == 3:                  # sections of a coned cup (layered_band)
             outline, inner_wall = np.asarray(outline, float), np.asarray(inner_wall, float)
             levels = _levels(outline[..., 2])
-            cut = self.reach_windows(outline, inner_wall, int(teeth), bool(symmetric)) if teeth else None
-            if cut is not None and not cut[0]:
-                return Intersection3D(theta, 0.0, 0.0, [], 0)
-            band = self.layered_band(outline, inner_wall) if cut is None else self.windowed_band(
-                outline, inner_wall, cut[0])
+            cut = self.tooth_caps(outline, int(teeth), bool(symmetric)) if teeth else None
+            if cut is not None:
+                if not cut[0]:
+                    return Intersection3D(theta, 0.0, 0.0, [], 0)
+                band = self.capped_band(outline, cut[0])
+            else:
+                cut = self.reach_windows(outline, inner_wall, int(teeth), bool(symmetric)) if teeth else None
+                if cut is not None and not cut[0]:
+                    return Intersection3D(theta, 0.0, 0.0, [], 0)
+                band = self.layered_band(outline, inner_wall) if cut is None else self.windowed_band(
+                    outline, inner_wall, cut[0])
             inter = _checked(self.ring ^ band, "intersecting the coned band with the ring")
             return self._measure(theta, inter, 1.0 if cut is None else cut[1], levels=levels)
         if symmetric:
