@@ -167,6 +167,34 @@ def test_the_check_finds_a_fold(case):
     from hdgear.mesh.deformed import DeformedBody, _manifold
     folded = DeformedBody(0.0, trimesh.Trimesh(X, F1, process=False), _manifold(X, F1, "folded"))
     assert check_body(folded, (V1, F1), field).crossing_sections > 0
+    # and with the sections capped (as on a large cup's mesh, whose vertices sit at thousands of levels)
+    import hdgear.mesh.deformed as D
+    capped = D.fold_sections(V1[:, 2])
+    few = capped[np.linspace(0, len(capped) - 1, 12).astype(int)]
+    assert check_body(folded, (V1, F1), field, section_z=few).crossing_sections > 0
+
+
+def test_the_fold_sections_are_capped_and_stay_off_the_vertex_levels():
+    """Few vertex levels: a quarter, half and three quarters between each pair. Thousands (a large relieved
+    cup): at most MAX_SECTIONS, one midway across the widest gap of each equal span of the height."""
+    from hdgear.mesh.deformed import MAX_SECTIONS, fold_sections
+    z = np.array([0.0, 1.0, 3.0, 3.0, 7.0])
+    assert np.allclose(fold_sections(z), [0.25, 0.5, 0.75, 1.5, 2.0, 2.5, 4.0, 5.0, 6.0])
+    rng = np.random.default_rng(3)
+    z = np.concatenate([rng.uniform(0.0, 38.0, 20_000), [0.0, 38.0]])
+    got = fold_sections(z)
+    lv = np.unique(np.round(z, 6))
+    k = np.searchsorted(lv, got)
+    assert MAX_SECTIONS - 5 <= len(got) <= MAX_SECTIONS and np.all(np.diff(got) > 0)
+    assert np.allclose(got, 0.5 * (lv[k - 1] + lv[k]))               # midway between two levels
+    span = 38.0 / MAX_SECTIONS
+    assert np.diff(got).max() < 2.5 * span                           # spread over the height
+    # each is the widest gap of its span
+    for g in got[::20]:
+        j = int(g // span)
+        inside = (0.5 * (lv[:-1] + lv[1:]) >= j * span) & (0.5 * (lv[:-1] + lv[1:]) < (j + 1) * span)
+        i = np.searchsorted(lv, g)
+        assert lv[i] - lv[i - 1] == pytest.approx(np.diff(lv)[inside].max())
 
 
 def test_a_ring_flexspline_is_deformed_alike_in_every_section(tmp_path):

@@ -57,7 +57,7 @@ import trimesh
 from ..errors import KernelError
 
 __all__ = ["DeformationField", "DeformedBody", "BodyCheck", "deformed_body", "refine_axially", "axial_cuts",
-           "axial_chord_error", "check_body", "LEVELS", "RIM_CUTS", "WALL_CUTS"]
+           "axial_chord_error", "check_body", "fold_sections", "LEVELS", "RIM_CUTS", "WALL_CUTS"]
 
 #: z levels of the field along [0, z_p] (Chebyshev–Lobatto nodes, both ends included).
 LEVELS = 12
@@ -462,8 +462,7 @@ def check_body(body: DeformedBody, undeformed, field: DeformationField, section_
     # any fold of the surface; such a fold, if it were one, shows in the sections below
     dots = dots[_heights(V0, F0) >= FOLD_TOL]
     if section_z is None:
-        lv = np.unique(np.round(V0[:, 2], 6))
-        section_z = (lv[:-1, None] + np.array([0.25, 0.5, 0.75])[None] * np.diff(lv)[:, None]).ravel()
+        section_z = fold_sections(V0[:, 2])
     V1 = np.asarray(m.vertices)
     Z = V1[F0, 2]
     lo, hi = Z.min(axis=1), Z.max(axis=1)
@@ -473,6 +472,33 @@ def check_body(body: DeformedBody, undeformed, field: DeformationField, section_
                      winding_consistent=bool(m.is_winding_consistent), genus=int(body.manifold.genus()),
                      volume=body.volume, volume_change=body.volume / vol0 - 1.0,
                      min_normal_dot=float(dots.min()), sections=len(section_z), crossing_sections=crossing)
+
+
+#: Most transverse sections :func:`check_body` tests by default (each costs a pass over every triangle and
+#: a simplicity test of its edges; a large relieved cup's mesh has thousands of vertex levels)
+MAX_SECTIONS = 240
+
+
+def fold_sections(z) -> np.ndarray:
+    """The z of the sections :func:`check_body` tests on a mesh whose vertices have these ``z``: at a
+    quarter, half and three quarters between neighbouring vertex levels (where the tilt of a few µm brings
+    no vertex onto the plane). Where that makes more than :data:`MAX_SECTIONS` (OCC's mesh of a large
+    relieved cup puts its flank vertices at thousands of levels: 14,529 sections on a 220-tooth cup, 28
+    minutes), the mesh's height is split into MAX_SECTIONS equal spans, and each span is tested
+    midway across its widest gap between vertex levels."""
+    lv = np.unique(np.round(np.asarray(z, float), 6))
+    if len(lv) < 2:
+        return np.zeros(0)
+    gap = np.diff(lv)
+    if 3 * len(gap) <= MAX_SECTIONS:
+        return (lv[:-1, None] + np.array([0.25, 0.5, 0.75])[None] * gap[:, None]).ravel()
+    mid = 0.5 * (lv[:-1] + lv[1:])
+    span = np.minimum((mid - lv[0]) * MAX_SECTIONS // (lv[-1] - lv[0]), MAX_SECTIONS - 1).astype(int)
+    out = []
+    for k in np.unique(span):
+        i = np.nonzero(span == k)[0]
+        out.append(mid[i[np.argmax(gap[i])]])
+    return np.array(out)
 
 
 #: mm: a section's edges that cross by less than this are not counted as a fold (the checks' polygons are
