@@ -35,6 +35,7 @@ scene, exporting) raises :class:`~hdgear.errors.KernelError`.
 from __future__ import annotations
 
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -145,23 +146,24 @@ def _3mf(scene: trimesh.Scene) -> bytes:
     stable = SimpleNamespace(uuid4=lambda: uuid.uuid5(uuid.NAMESPACE_URL, f"hdgear:{title}:{next(count)}"))
     saved, threemf.uuid = threemf.uuid, stable          # write_mesh_formats writes one file at a time
     try:
-        data = threemf.export_3MF(scene)
+        # stored, not compressed: the entries are compressed once, below (trimesh's own deflate, undone and
+        # done again there, took half the 3MF time of a large cup)
+        data = threemf.export_3MF(scene, compression=zipfile.ZIP_STORED)
     finally:
         threemf.uuid = saved
     return _zip_at_epoch(data)
 
 
 def _zip_at_epoch(data: bytes) -> bytes:
-    """The same zip with every entry's time set to 1980-01-01 00:00 (order, names, bytes and
-    compression kept)."""
+    """The same zip with every entry's time set to 1980-01-01 00:00 (order, names and bytes kept), each
+    entry deflated at level 5 (trimesh's own setting)."""
     import io
-    import zipfile
     out = io.BytesIO()
     with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w") as dst:
         for info in src.infolist():
             fixed = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
             fixed.external_attr = info.external_attr
-            dst.writestr(fixed, src.read(info), compress_type=info.compress_type, compresslevel=5)
+            dst.writestr(fixed, src.read(info), compress_type=zipfile.ZIP_DEFLATED, compresslevel=5)
     return out.getvalue()
 
 
