@@ -65,7 +65,7 @@ class InterferencePiece:
 
 def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta: float,
                           circular_spline_z: float = 0.0, z_step: float = 0.25,
-                          field: DeformationField | None = None) -> list[InterferencePiece]:
+                          field: DeformationField | None = None, cuts=None) -> list[InterferencePiece]:
     """The pieces where the flexspline, deformed to θ, overlaps the circular spline, deepest first.
 
     Parameters
@@ -81,13 +81,16 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
         (:func:`hdgear.dimensions.placements`).
     z_step : float
         Spacing of the transverse sections each piece's depth is measured on, mm.
+    cuts : optional
+        The flexspline mesh's axial cut planes (:func:`~hdgear.mesh.deformed.deformed_body`); ``()`` when
+        ``flexspline_mesh`` is already refined (:func:`parts_check` refines it once for all its angles).
+    circular_spline_mesh may also be the circular spline as a ``manifold3d.Manifold`` already placed
+    (``circular_spline_z`` is then not applied), built once for many angles by :func:`placed_manifold`.
     """
     field = DeformationField(solution) if field is None else field
-    body = deformed_body(flexspline_mesh, field, theta)
-    V, F = _arrays(circular_spline_mesh)
-    V = V + np.array([0.0, 0.0, circular_spline_z])
-    cs = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
-    _ok(cs, "the circular spline's mesh")
+    body = deformed_body(flexspline_mesh, field, theta, cuts=cuts)
+    cs = circular_spline_mesh if isinstance(circular_spline_mesh, m3.Manifold) else \
+        placed_manifold(circular_spline_mesh, circular_spline_z)
     inter = _ok(body.manifold ^ cs, "intersecting the deformed flexspline with the circular spline")
     if inter.is_empty():
         return []
@@ -109,6 +112,14 @@ def deformed_interference(solution, flexspline_mesh, circular_spline_mesh, theta
                                      depth=max(d for _, d in by_z), volume=float(piece.volume()), depth_by_z=by_z,
                                      flank=flank_of(c[0], c[1], O[i], N[i])))
     return sorted(out, key=lambda p: -p.depth)
+
+
+def placed_manifold(mesh, z: float) -> m3.Manifold:
+    """The circular spline's mesh (vertices, faces) moved ``z`` along the axis, as a checked manifold."""
+    V, F = _arrays(mesh)
+    V = V + np.array([0.0, 0.0, z])
+    return _ok(m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64))),
+               "the circular spline's mesh")
 
 
 def _arrays(mesh):

@@ -79,11 +79,14 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
         part name → (x, y, z, rotation about Z), as :func:`hdgear.dimensions.placements`.
     angles : int
     """
-    from .deformed import DeformationField
-    from .deformed_interference import deformed_interference
+    from .deformed import DeformationField, axial_cuts, refine_axially
+    from .deformed_interference import deformed_interference, placed_manifold
     d = solution.design
     field_ = DeformationField(solution)
     cs_z = float(placements["circular_spline"][2] - placements["flexspline"][2])
+    # the same at every angle: the flexspline's mesh refined at the axial cuts, the circular spline's manifold
+    flexspline = refine_axially(*meshes["flexspline"], axial_cuts(solution))
+    circular_spline = placed_manifold(meshes["circular_spline"], cs_z)
     thetas = [float(t) for t in np.arange(int(angles)) * mesh_period(d.gear.z_circ) / int(angles)]
     tol = float(d.check.interference_tol)
     # each piece's depth on five sections across the face, its two ends among them (a coned cup's
@@ -92,8 +95,8 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
     z_step = max(0.25, float(d.resolved_values()["flexspline"]["width"]) / 4.0)
     deepest, pieces = [], []
     for theta in thetas:
-        found = deformed_interference(solution, meshes["flexspline"], meshes["circular_spline"], theta,
-                                      circular_spline_z=cs_z, field=field_, z_step=z_step)
+        found = deformed_interference(solution, flexspline, circular_spline, theta, field=field_, z_step=z_step,
+                                      cuts=())
         deepest.append(max((p.depth for p in found), default=0.0))
         pieces += [{"theta_deg": float(np.degrees(theta)), "tooth": p.tooth, "flank": p.flank,
                     "z_mm": [p.z_min, p.z_max],
