@@ -146,3 +146,7 @@ def test_distance_near_the_ring_is_exact_below_its_bound_and_a_lower_bound_above
     assert (exact[on] - lower).max() <= 0.01 * np.sqrt(2) + 1e-12
     # and it saves work: most of the points near the tip circle that are far from the bore are skipped
     assert ((got > bound) & (got < exact)).sum() > 0.2 * (exact > bound).sum()
+    # every point skipped (sweep seed 5050 once crashed on it), and none given
+    far = P[(got > bound) & (got < exact)][:50]
+    assert np.array_equal(eng.signed_distance_near(far, bound), got[(got > bound) & (got < exact)][:50])
+    assert eng.signed_distance_near(P[:0], bound).shape == (0,) == eng.signed_distance_to_cs(P[:0]).shape

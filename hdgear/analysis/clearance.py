@@ -188,6 +188,8 @@ class ClearanceEngine:
         two segments at each of the point's four nearest vertices, measured together as (n, 8) arrays
         (one pass over memory instead of eight); the first nearest wins a tie.
         """
+        if len(P) == 0:
+            return np.zeros(0)
         W = self._polyline
         d, L, nrm = self._segments
         last = len(W) - 2
