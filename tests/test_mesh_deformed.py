@@ -227,3 +227,17 @@ def test_interpolation_between_the_z_levels(solution, field):
         X = field(np.column_stack([xy, np.full(len(xy), z)]), 0.7, tilt=False)[:, :2]
         Y, _ = field._level(kin, 0.7, c)
         assert np.abs(X - Y).max() < (1e-6 if z <= field.coning.width else 1e-5), z
+
+
+def test_the_field_on_threads_is_the_field(field, monkeypatch):
+    """Many points are deformed in chunks on threads: the same numbers, bit for bit, as all at once."""
+    import hdgear.mesh.deformed as D
+    rng = np.random.default_rng(11)
+    n = 30_000
+    a = rng.uniform(0.0, 2.0 * np.pi, n)
+    r = field.r_m + rng.uniform(-1.0, 1.5, n)
+    P = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(0.0, field.coning.pivot, n)])
+    whole = field._deform(P, 0.37, True)
+    monkeypatch.setattr(D, "THREADED_POINTS", 1000)
+    monkeypatch.setattr(D.os, "cpu_count", lambda: 2)
+    assert np.array_equal(field(P, 0.37), whole)

@@ -48,6 +48,7 @@ wall); the chord error that remains is measured by :func:`axial_chord_error`.
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass, fields
 
 import manifold3d as m3
@@ -61,6 +62,8 @@ __all__ = ["DeformationField", "DeformedBody", "BodyCheck", "deformed_body", "re
 
 #: z levels of the field along [0, z_p] (Chebyshev–Lobatto nodes, both ends included).
 LEVELS = 12
+#: Points from which :class:`DeformationField` deforms on threads
+THREADED_POINTS = 200_000
 #: Axial cut planes over the toothed face (the face split into RIM_CUTS + 1 slabs).
 RIM_CUTS = 1
 #: Axial cut planes along the cup wall between the face and the diaphragm.
@@ -227,8 +230,26 @@ class DeformationField:
 
     # ------------------------------------------------------------------ the field
     def __call__(self, points: np.ndarray, theta: float, tilt: bool = True) -> np.ndarray:
-        """The deformed points (N, 3) of undeformed part points ``points`` (N, 3) at θ (rad)."""
+        """The deformed points (N, 3) of undeformed part points ``points`` (N, 3) at θ (rad).
+
+        Many points (a large cup's mesh: 2.3 million vertices, 11 s on one core) are deformed in chunks on
+        threads, one per core (at most 4): numpy's array operations release the interpreter lock, and each
+        point's arithmetic is its own, so the result is the same bit for bit. The first chunk is done
+        alone, so that whatever the kinematics compute once and keep is computed before the others run.
+        """
         P = np.asarray(points, float)
+        workers = min(4, os.cpu_count() or 1)
+        if workers < 2 or len(P) < THREADED_POINTS:
+            return self._deform(P, theta, tilt)
+        from concurrent.futures import ThreadPoolExecutor
+        chunks = np.array_split(P, 4 * workers)
+        first = self._deform(chunks[0], theta, tilt)
+        with ThreadPoolExecutor(workers) as pool:
+            rest = list(pool.map(lambda c: self._deform(c, theta, tilt), chunks[1:]))
+        return np.concatenate([first] + rest)
+
+    def _deform(self, points: np.ndarray, theta: float, tilt: bool) -> np.ndarray:
+        P = points
         out = P.copy()
         rot = self.rotation(theta)
         out[:, :2] = _rotate(P[:, :2], rot)
