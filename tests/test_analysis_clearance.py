@@ -137,16 +137,41 @@ def test_distance_near_the_ring_is_exact_below_its_bound_and_a_lower_bound_above
     assert np.array_equal(got[low], exact[low])
     assert (got[~low] > bound).all() and (got[~low] <= exact[~low]).all()
     # the grid itself: a bound everywhere on it, and tight to its step
-    lo, shape, grid = eng._grid
-    ij = np.rint((P - lo) / 0.01).astype(int)
+    lo, step, shape, grid = eng._grid
+    assert step == 0.01 and grid.size <= 40_000
+    ij = np.rint((P - lo) / step).astype(int)
     on = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
-    node = lo + ij[on] * 0.01
+    node = lo + ij[on] * step
     lower = grid[ij[on, 0], ij[on, 1]] - np.linalg.norm(P[on] - node, axis=1)
     assert on.mean() > 0.5 and (lower <= exact[on] + 1e-12).all()
-    assert (exact[on] - lower).max() <= 0.01 * np.sqrt(2) + 1e-12
+    assert (exact[on] - lower).max() <= step * np.sqrt(2) + 1e-12
     # and it saves work: most of the points near the tip circle that are far from the bore are skipped
     assert ((got > bound) & (got < exact)).sum() > 0.2 * (exact > bound).sum()
     # every point skipped (sweep seed 5050 once crashed on it), and none given
     far = P[(got > bound) & (got < exact)][:50]
     assert np.array_equal(eng.signed_distance_near(far, bound), got[(got > bound) & (got < exact)][:50])
     assert eng.signed_distance_near(P[:0], bound).shape == (0,) == eng.signed_distance_to_cs(P[:0]).shape
+
+
+def test_the_distance_grid_of_a_large_module_keeps_its_node_count_and_its_bound():
+    """The grid's area grows with the module squared; at module 3 its step grows instead (40,000 nodes at
+    most, the review measured 10 grids taking 102 s of a 112 s check without that), and the bound holds."""
+    from conftest import COARSE
+
+    from hdgear.analysis.clearance import GRID_NODES
+    from hdgear.design import default_design
+    from hdgear.solution import solve
+    sol = solve(default_design().with_changes(**{**COARSE, "gear": {**COARSE["gear"], "module": 3.0},
+                                                  "tooth": {"rho_a": 4.5, "rho_f": 4.8}, "flexspline": {"d": 3.0}}))
+    asm = Assembly(sol)
+    eng = ClearanceEngine(asm, 0.01)
+    lo, step, shape, grid = eng._grid
+    assert grid.size <= GRID_NODES * 1.02 and step > 0.01
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-1.2, 1.2, 20_000) * asm.pitch_circ
+    r = rng.uniform(asm.r_add - 0.3, asm.r_ded + 0.3, a.size)
+    P = np.stack([r * np.cos(a), r * np.sin(a)], -1)
+    exact = eng.signed_distance_to_cs(P)
+    got = eng.signed_distance_near(P, 0.05)
+    low = (got <= 0.05) | (exact <= 0.05)
+    assert np.array_equal(got[low], exact[low]) and (got[~low] <= exact[~low]).all()

@@ -341,6 +341,10 @@ def test_the_3d_check_cuts_a_coned_band_to_the_teeth_that_reach_the_ring():
             assert cut.depth == pytest.approx(whole.depth, abs=1e-6)
             assert cut.volume == pytest.approx(whole.volume, rel=1e-4)
             assert sorted(map(key, cut.pieces)) == sorted(map(key, whole.pieces))
+        # the tops and the windows measure the same lobe (counted twice where symmetric): the same pieces in
+        # the same order, the same volume but for manifold3d's round-off
+        assert cut.volume == pytest.approx(windowed.volume, rel=1e-6)
+        assert np.allclose([p[1:3] for p in cut.pieces], [p[1:3] for p in windowed.pieces], atol=1e-6, rtol=0)
 
 
 def test_a_relieved_tooth_out_of_mesh_gets_a_bound_and_every_tooth_in_mesh_its_exact_clearance(coarse_relief):

@@ -241,3 +241,22 @@ def test_the_field_on_threads_is_the_field(field, monkeypatch):
     monkeypatch.setattr(D, "THREADED_POINTS", 1000)
     monkeypatch.setattr(D.os, "cpu_count", lambda: 2)
     assert np.array_equal(field(P, 0.37), whole)
+
+
+def test_a_cam_wave_generator_is_deformed_on_one_thread(monkeypatch):
+    """The cam's rho comes from a Newton iteration run until the whole batch converges, so a chunk's last bits
+    depend on the chunk: its field stays on one thread, and so gives the same numbers on any machine."""
+    import hdgear.mesh.deformed as D
+    from conftest import COARSE
+    sol = solve(default_design().with_changes(**COARSE).with_changes(wave={"shape": "cam", "w0_coef": 1.0}))
+    field = D.DeformationField(sol)
+    rng = np.random.default_rng(2)
+    n = 20_000
+    a = rng.uniform(0.0, 2.0 * np.pi, n)
+    r = field.r_m + rng.uniform(-1.0, 1.5, n)
+    # in order of angle, as a mesh's vertices come: chunks of it converge in different numbers of steps
+    P = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(0.0, field.coning.pivot, n)])[np.argsort(a)]
+    whole = field._deform(P, 0.21, True)
+    monkeypatch.setattr(D, "THREADED_POINTS", 1000)
+    monkeypatch.setattr(D.os, "cpu_count", lambda: 4)
+    assert np.array_equal(field(P, 0.21), whole)

@@ -66,8 +66,10 @@ from ..geometry.tooth import is_convex
 from .assembly import Assembly, AssembledState
 
 #: Spacing of the grid of exact distances that gives :meth:`ClearanceEngine.signed_distance_near` its
-#: lower bounds, mm (a point's bound is at most GRID_STEP/√2 below its distance).
+#: lower bounds, mm (a point's bound is at most the step/√2 below its distance), unless that makes more than
+#: GRID_NODES nodes: then the step grows so that it does not (the grid's area grows with the module squared).
 GRID_STEP = 0.01
+GRID_NODES = 40_000
 
 __all__ = ["ToothClearance", "ClearanceEngine"]
 
@@ -202,6 +204,7 @@ class ClearanceEngine:
         uc = np.clip(u, 0.0, 1.0)
         ex, ey = Px - (W[seg, 0] + uc * dx), Py - (W[seg, 1] + uc * dy)      # from the foot to the point
         dist = np.sqrt(ex * ex + ey * ey)
+        dist[np.isnan(dist)] = np.inf          # a segment of no length never wins (as in a strict < search)
         s = vx * nrm[seg, 0] + vy * nrm[seg, 1]
         # at a shared vertex use the two normals' bisector (the pseudo-normal)
         at_vertex = (u <= 0.0) | (u >= 1.0)
@@ -222,14 +225,16 @@ class ClearanceEngine:
         near = below < bound
         out = below.copy()
         Q = P[near]
+        if len(Q) == 0:
+            return out
         # a second lower bound, from the grid of exact distances: the signed distance changes by no more
         # than the step from a grid node to the point (it is 1-Lipschitz), so a node's distance less that
         # step is one; a point whose bound is above ``bound`` needs no search (about half of them)
-        lo, shape, grid = self._grid
-        ij = np.rint((Q - lo) / GRID_STEP).astype(int)
+        lo, step, shape, grid = self._grid
+        ij = np.rint((Q - lo) / step).astype(int)
         inside = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
         ij = np.clip(ij, 0, shape - 1)
-        e = Q - (lo + ij * GRID_STEP)
+        e = Q - (lo + ij * step)
         lower = grid[ij[:, 0], ij[:, 1]] - np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
         skip = inside & (lower > bound)
         value = lower.copy()
@@ -238,18 +243,22 @@ class ClearanceEngine:
         return out
 
     @cached_property
-    def _grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(corner, shape, exact signed distances) of a grid of step GRID_STEP over space 0 and its two
-        tooth sides (the window within a pitch of +X, 0.1 mm around it). The window runs on half a space
-        past that each way, so no point of the grid is nearest one of its open ends, where the distance's
-        sign would jump."""
+    def _grid(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        """(corner, step, shape, signed distances) of a grid over space 0 and its two tooth sides: the
+        window within a pitch of +X, with a margin of 0.1 mm or a quarter pitch, the smaller. The window
+        runs on half a space past that pitch each way, so no point of the grid is nearest one of its open
+        ends, where the distance's sign would jump. The step is GRID_STEP, or larger to keep the grid
+        within GRID_NODES nodes. The nodes' distances are :meth:`signed_distance_to_cs`'s (its four nearest
+        vertices, as every other point gets)."""
         W = self.window
         W = W[np.abs(np.arctan2(W[:, 1], W[:, 0])) <= self.asm.pitch_circ]
-        lo, hi = W.min(axis=0) - 0.1, W.max(axis=0) + 0.1
-        shape = np.ceil((hi - lo) / GRID_STEP).astype(int) + 1
-        axes = [lo[k] + GRID_STEP * np.arange(shape[k]) for k in range(2)]
+        pad = min(0.1, 0.25 * self.asm.pitch_circ * self.asm.r_add)
+        lo, hi = W.min(axis=0) - pad, W.max(axis=0) + pad
+        step = max(GRID_STEP, float(np.sqrt(np.prod(hi - lo) / GRID_NODES)))
+        shape = np.ceil((hi - lo) / step).astype(int) + 1
+        axes = [lo[k] + step * np.arange(shape[k]) for k in range(2)]
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
-        return lo, shape, self.signed_distance_to_cs(nodes).reshape(shape)
+        return lo, step, shape, self.signed_distance_to_cs(nodes).reshape(shape)
 
     # ------------------------------------------------------------------ one state
     def evaluate(self, state: AssembledState) -> ToothClearance:

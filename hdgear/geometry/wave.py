@@ -104,6 +104,10 @@ class WaveGenerator(ABC):
     #: expands the arc-length integrand in a cosine series, which converges at round-off only where
     #: the neutral curve is analytic (the ellipse, the cosine, the cam's offset)
     exact_arc_length: ClassVar[bool] = False
+    #: True when rho at one φ does not depend on the other φ asked for with it (the same numbers for any
+    #: batch: the deformation field may then split its points over threads); the cam's Newton runs until
+    #: the whole batch has converged, so its last bits depend on the batch
+    pointwise: ClassVar[bool] = True
     #: ``[wave]`` keys derived from w0 (written to a resolved design, checked if given): a transverse
     #: section of a cup at its own w0 derives them again
     derived_keys: ClassVar[tuple[str, ...]] = ()
@@ -497,6 +501,7 @@ class CamWave(WaveGenerator):
     r_m: float = float("nan")
 
     shape: ClassVar[str] = "cam"
+    pointwise: ClassVar[bool] = False
     derived_keys: ClassVar[tuple[str, ...]] = ("cam_a", "cam_b")
     own_keys: ClassVar[tuple[str, ...]] = ("cam_a", "cam_b")
     key_role: ClassVar[str] = "is a cam's semi-axis"

@@ -234,12 +234,14 @@ class DeformationField:
 
         Many points (a large cup's mesh: 2.3 million vertices, 11 s on one core) are deformed in chunks on
         threads, one per core (at most 4): numpy's array operations release the interpreter lock, and each
-        point's arithmetic is its own, so the result is the same bit for bit. The first chunk is done
-        alone, so that whatever the kinematics compute once and keep is computed before the others run.
+        point's arithmetic is its own, so the result is the same bit for bit (for a wave generator whose rho
+        is ``pointwise``: not the cam's, which stays on one thread). The first chunk is done alone, so that
+        whatever the kinematics compute once and keep is computed before the others run.
         """
         P = np.asarray(points, float)
         workers = min(4, os.cpu_count() or 1)
-        if workers < 2 or len(P) < THREADED_POINTS:
+        pointwise = all(kin is None or kin.curve.pointwise for kin in self.kinematics)
+        if workers < 2 or len(P) < THREADED_POINTS or not pointwise:
             return self._deform(P, theta, tilt)
         from concurrent.futures import ThreadPoolExecutor
         chunks = np.array_split(P, 4 * workers)

@@ -248,29 +248,10 @@ class ManifoldCheck:
         per = N // teeth
         r = np.hypot(outlines[..., 0], outlines[..., 1]).reshape(L, teeth, per).max(axis=(0, 2))
         reach = r > self.r_tip - self.tolerance
-        padded = reach | np.roll(reach, 1) | np.roll(reach, -1)
-        if padded.all() or not padded.any():
-            return None if padded.all() else ([], 1.0)
-        start = int(np.nonzero(~padded)[0][0])             # runs, followed from a tooth out of reach
-        runs, cur = [], []
-        for k in range(1, teeth + 1):
-            i = (start + k) % teeth
-            if padded[i]:
-                cur.append(i)
-            elif cur:
-                runs.append(cur)
-                cur = []
-        copies = 1.0
-        if symmetric and teeth % 2 == 0:
-            keys = [frozenset(run) for run in runs]
-            twins = [frozenset((i + teeth // 2) % teeth for i in run) for run in runs]
-            if all(t in keys and t != k for k, t in zip(keys, twins)):
-                kept, seen = [], set()
-                for run, k, t in zip(runs, keys, twins):
-                    if t not in seen:
-                        kept.append(run)
-                        seen.add(k)
-                runs, copies = kept, 2.0
+        found = _reach_runs(reach, teeth, symmetric)
+        if found is None or not found[0]:
+            return None if found is None else ([], 1.0)
+        runs, copies = found
         wall_angle = np.arctan2(walls[0, :, 1], walls[0, :, 0])
         out = []
         for run in runs:
@@ -305,10 +286,13 @@ class ManifoldCheck:
         per = N // teeth
         r = np.hypot(outlines[..., 0], outlines[..., 1]).reshape(L, teeth, per).max(axis=0)   # (teeth, per)
         reach = r.max(axis=1) > self.r_tip - self.tolerance
+        found = _reach_runs(reach, teeth, symmetric)
         copies = 1.0
-        if symmetric and teeth % 2 == 0 and np.array_equal(reach[: teeth // 2], reach[teeth // 2:]):
-            reach[teeth // 2:] = False
-            copies = 2.0
+        if found is not None:                       # the lobe the windows keep (None: every tooth)
+            runs, copies = found
+            kept = np.zeros(teeth, bool)
+            kept[[i for run in runs for i in run]] = True
+            reach &= kept
         above = r > self.r_tip - 2.0 * self.tolerance
         caps = []
         for i in np.nonzero(reach)[0]:
@@ -349,11 +333,15 @@ class ManifoldCheck:
             outline, inner_wall = np.asarray(outline, float), np.asarray(inner_wall, float)
             levels = _levels(outline[..., 2])
             cut = self.tooth_caps(outline, int(teeth), bool(symmetric)) if teeth else None
+            band = None
             if cut is not None:
                 if not cut[0]:
                     return Intersection3D(theta, 0.0, 0.0, [], 0)
-                band = self.capped_band(outline, cut[0])
-            else:
+                try:
+                    band = self.capped_band(outline, cut[0])
+                except KernelError:                 # a top that is no simple contour: the windows instead
+                    band = None
+            if band is None:
                 cut = self.reach_windows(outline, inner_wall, int(teeth), bool(symmetric)) if teeth else None
                 if cut is not None and not cut[0]:
                     return Intersection3D(theta, 0.0, 0.0, [], 0)
@@ -416,6 +404,39 @@ class ManifoldCheck:
                     if copies == 2.0:              # its twin a half turn away
                         pieces.append((float(piece.volume()), float(-c[0]), float(-c[1])) + extra)
         return Intersection3D(theta, volume, depth, pieces, inter.num_tri() * int(copies))
+
+
+
+def _reach_runs(reach: np.ndarray, teeth: int, symmetric: bool) -> tuple[list[list[int]], float] | None:
+    """The runs of teeth that reach the ring (``reach``, per tooth), each padded by one tooth on either
+    side, in order from a tooth out of reach: (runs, copies), ([], 1.0) when none reaches, None when the
+    padded runs close the ring. ``symmetric``: of two runs half a turn apart the first is kept, counted
+    twice (both :meth:`ManifoldCheck.reach_windows` and :meth:`ManifoldCheck.tooth_caps` keep that one,
+    so both measure the same lobe)."""
+    padded = reach | np.roll(reach, 1) | np.roll(reach, -1)
+    if padded.all() or not padded.any():
+        return None if padded.all() else ([], 1.0)
+    start = int(np.nonzero(~padded)[0][0])             # runs, followed from a tooth out of reach
+    runs, cur = [], []
+    for k in range(1, teeth + 1):
+        i = (start + k) % teeth
+        if padded[i]:
+            cur.append(i)
+        elif cur:
+            runs.append(cur)
+            cur = []
+    copies = 1.0
+    if symmetric and teeth % 2 == 0:
+        keys = [frozenset(run) for run in runs]
+        twins = [frozenset((i + teeth // 2) % teeth for i in run) for run in runs]
+        if all(t in keys and t != k for k, t in zip(keys, twins)):
+            kept, seen = [], set()
+            for run, k, t in zip(runs, keys, twins):
+                if t not in seen:
+                    kept.append(run)
+                    seen.add(k)
+            runs, copies = kept, 2.0
+    return runs, copies
 
 
 def _ruled_mesh(pieces) -> m3.Mesh64:
