@@ -53,6 +53,7 @@ from ..dimensions import placements
 from ..errors import KernelError, OutputError
 from ..geometry.curves import Arc
 from ..geometry.wave import wave_generator
+from ..mesh.stl import drop_collapsed
 from .parts import Part
 from .profile import Profile
 
@@ -215,15 +216,23 @@ def mesh(part: Part, linear: float, angular_deg: float) -> int:
 
 
 def write_stl(part: Part, path: Path, linear: float, angular_deg: float) -> tuple[Path, int]:
-    """Binary STL of a part; returns the path and the triangle count."""
+    """Binary STL of a part; returns the path and the triangle count the file holds.
+
+    The triangles that float32 collapses to no area are left out (:func:`hdgear.mesh.stl.drop_collapsed`).
+    """
     n = mesh(part, linear, angular_deg)
+    dropped = 0
 
     def write(tmp: Path) -> None:
+        nonlocal dropped
         w = StlAPI_Writer()
         w.ASCIIMode = False
         if not w.Write(part.shape, str(tmp)):
             raise OutputError(f"OCC's STL writer failed on {tmp}")
-    return _atomic(path, write), n
+        data, dropped = drop_collapsed(tmp.read_bytes())
+        if dropped:
+            tmp.write_bytes(data)
+    return _atomic(path, write), n - dropped
 
 
 # ---------------------------------------------------------------------------- DXF

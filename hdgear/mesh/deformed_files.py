@@ -28,6 +28,7 @@ import trimesh
 from ..errors import KernelError
 from ..fileio import atomic_write
 from .deformed import DeformationField, axial_cuts, check_body, deformed_body, refine_axially
+from .stl import drop_collapsed
 
 __all__ = ["write_deformed_files", "ASSEMBLY_DEFORMED"]
 
@@ -66,7 +67,7 @@ def write_deformed_files(solution, meshes: dict[str, tuple[np.ndarray, np.ndarra
         raise KernelError(f"the deformed flexspline at θ = {theta:g} rad is not a valid solid ({check}); "
                           "report the design")
     files = {}
-    stl = trimesh.exchange.stl.export_stl(body.mesh)
+    stl, _ = drop_collapsed(trimesh.exchange.stl.export_stl(body.mesh))
     files["flexspline_deformed.stl"] = atomic_write(out_dir / "flexspline_deformed.stl",
                                                     lambda tmp: tmp.write_bytes(stl))
     parts = {}
