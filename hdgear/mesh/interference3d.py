@@ -277,8 +277,8 @@ class ManifoldCheck:
         between them, and the ruled quads of that edge between sections (a disc is convex), where the
         ring has no material. Only the top can meet the ring; it holds about half of the C-shaped
         window's points, and manifold3d builds and intersects it in about half the time.
-        ``symmetric``: the teeth of the first half turn are kept and counted twice, if their twins
-        reach the ring as they do.
+        ``symmetric``: of two runs of teeth half a turn apart, the one :func:`_reach_runs` keeps (the
+        lobe :meth:`reach_windows` keeps too) is cut and counted twice.
         """
         L, N, _ = outlines.shape
         if teeth < 4 or N % teeth:
