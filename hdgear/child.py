@@ -131,22 +131,35 @@ def read_frame(fd: int) -> bytes | None:
     return None if head is None else read_exact(fd, int.from_bytes(head, "little"))
 
 
-def pump(proc, payload: bytes, deliver) -> None:
-    """Thread body: write ``payload`` to the child's stdin and close it, then call ``deliver(body)``
-    for each frame it sends and ``deliver(None)`` at the end (end of file, or the child gone)."""
+def feed(proc, source) -> None:
+    """Write ``source`` to the child's stdin and close it: bytes, or a ``queue.Queue`` of bytes ended by
+    None (a child fed while it works; see :func:`pump`). A child that is gone ends the feed quietly (its
+    exit code tells why); the rest of the queue is still taken, to its None."""
+    fd = proc.stdin.fileno()
+    chunks = [source] if isinstance(source, (bytes, bytearray, memoryview)) else iter(source.get, None)
+    alive = True
     try:
+        for chunk in chunks:
+            view = memoryview(chunk)
+            while alive and view:
+                try:
+                    view = view[os.write(fd, view[: 1 << 20]):]
+                except (OSError, ValueError):
+                    alive = False
+    finally:
         try:
-            fd = proc.stdin.fileno()
-            view = memoryview(payload)
-            while view:
-                view = view[os.write(fd, view[: 1 << 20]):]
-        except (OSError, ValueError):          # the child is gone; its exit code tells why
+            proc.stdin.close()
+        except (OSError, ValueError):
             pass
-        finally:
-            try:
-                proc.stdin.close()
-            except (OSError, ValueError):
-                pass
+
+
+def pump(proc, payload: bytes | None, deliver) -> None:
+    """Thread body: write ``payload`` to the child's stdin and close it (:func:`feed`; None: another
+    thread feeds it), then call ``deliver(body)`` for each frame it sends and ``deliver(None)`` at the
+    end (end of file, or the child gone)."""
+    try:
+        if payload is not None:
+            feed(proc, payload)
         fd = proc.stdout.fileno()
         while (body := read_frame(fd)) is not None:
             deliver(body)

@@ -154,8 +154,8 @@ init, start, results = i3.IntersectionPool.__init__, i3.IntersectionPool.start, 
 pids = []
 def slow_init(self, ring_args, *a, **k):
     init(self, (circle(ring_args[1] - 1.5, 150_000, 0.05),) + tuple(ring_args[1:]), *a, **k)
-def loud_start(self):
-    start(self)
+def loud_start(self, *a, **k):
+    start(self, *a, **k)
     pids.extend(self.pids)
     print(json.dumps({"pids": self.pids}), flush=True)
 def loud_results(self, progress=None):
@@ -262,8 +262,8 @@ def test_keyboard_interrupt_during_the_2d_work_kills_the_workers(monkeypatch, so
     seen = {}
     start = IntersectionPool.start
 
-    def recording_start(self):
-        start(self)
+    def recording_start(self, *a, **k):
+        start(self, *a, **k)
         seen["pool"], seen["pids"] = self, list(self.pids)
     monkeypatch.setattr(IntersectionPool, "start", recording_start)
 
@@ -315,6 +315,38 @@ def test_in_process_pool_gives_the_same_result():
             pool.start()
             out.append([(r.volume, r.depth) for r in pool.results()])
     assert out[0] == out[1]
+
+
+def test_jobs_submitted_after_the_start_give_the_same_results():
+    """Streaming: the workers start (and build the ring) before any job exists, and take each job as it is
+    submitted; one more expected than submitted leaves a worker with nothing to do, which ends cleanly."""
+    ring = (circle(10.0, 2000), 12.0, 5.0, 1e-3)
+    jobs = [(0.0, circle(10.05, 2000), circle(9.0, 500)), (0.1, circle(10.02, 1500), circle(9.0, 500)),
+            (0.2, circle(10.03, 1800), circle(9.0, 400))]
+    with IntersectionPool(ring, workers=0) as pool:
+        for job in jobs:
+            pool.submit(*job)
+        here = [(r.theta, r.volume, r.depth) for r in pool.results()]
+    for expected in (3, 4):
+        with IntersectionPool(ring, workers=2) as pool:
+            pool.start(expected=expected)
+            pids = pool.pids
+            assert len(pids) == 2                           # running before the first job
+            for job in jobs:
+                time.sleep(0.2)                             # the caller still making the next band
+                pool.submit(*job)
+            got = [(r.theta, r.volume, r.depth) for r in pool.results()]
+        assert got == here
+        assert wait_gone(pids, 5.0) == []
+
+
+def test_closing_a_pool_still_waiting_for_jobs_ends_its_workers():
+    pool = IntersectionPool((circle(10.0, 2000), 12.0, 5.0, 1e-3), workers=2)
+    pool.start(expected=5)
+    pool.submit(0.0, circle(10.05, 2000), circle(9.0, 500))
+    pids = pool.pids
+    pool.close()                                            # four jobs never came (an error upstream)
+    assert pool.pids == [] and wait_gone(pids, 2.0) == []
 
 
 def test_repeated_points_are_dropped():

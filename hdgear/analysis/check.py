@@ -398,14 +398,15 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         times["assembled states"] = time.perf_counter() - t
         if pool is not None:            # the 3D work starts in its own processes, the 2D goes on here
             t = time.perf_counter()
-            coned = coned_sections(solution, asm, thetas, against) if sections and asm.fs.design.flexspline.type \
-                == "cup" else None
-            for k, state in enumerate(states):
-                if coned is None:
+            # the workers build the ring while the coned sections are made here, and take each angle's
+            # band as soon as it is made
+            pool.start(expected=len(states))
+            if sections and asm.fs.design.flexspline.type == "cup":
+                for state, (outline, wall) in zip(states, iter_coned_sections(solution, asm, thetas, against)):
+                    pool.submit(state.theta, outline, wall, half_turn_symmetric(state), asm.z_flex)
+            else:
+                for state in states:
                     pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
-                else:
-                    pool.submit(state.theta, coned[0][k], coned[1][k], half_turn_symmetric(state), asm.z_flex)
-            pool.start()
             times["3D sections"] = time.perf_counter() - t
         for k, state in enumerate(states):
             t = time.perf_counter()
@@ -460,6 +461,16 @@ def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
 
     Returns (outlines, walls): per angle, arrays (L, N, 3) and (L, M, 3).
     """
+    outlines, walls = [], []
+    for outline, wall in iter_coned_sections(solution, asm, thetas, against):
+        outlines.append(outline)
+        walls.append(wall)
+    return outlines, walls
+
+
+def iter_coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
+    """:func:`coned_sections` one angle at a time: yields (outline (L, N, 3), wall (L, M, 3)) per θ, in order
+    (the same numbers; the 3D check hands each angle to its workers as it is made)."""
     from ..geometry.coning import Coning
     from .relief import relief_of, section_solution
     d = solution.design
@@ -468,22 +479,23 @@ def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
     base = relief.zs if relief is not None else coning.sections(d.check.sections)
     zs = np.sort(np.r_[base, (base[1:] + base[:-1]) / 2.0])
     samples = (asm.land_samples, asm._wall_samples)
-    outlines = [[] for _ in thetas]
-    walls = [[] for _ in thetas]
     r_m = asm.kin.r_m
+    levels = []
     for z in zs:
         sol_z = section_solution(solution, coning, float(z))
         tooth = None if relief is None else relief.tooth_at(float(z))[0]
-        az = Assembly(sol_z, against, sag=asm.sag, tooth_polygon=tooth, samples=samples,
-                      tip_span=None if relief is None else relief.tip_span)
-        for k, theta in enumerate(thetas):
+        levels.append((float(z), sol_z, Assembly(sol_z, against, sag=asm.sag, tooth_polygon=tooth, samples=samples,
+                                                 tip_span=None if relief is None else relief.tip_span)))
+    for theta in thetas:
+        outline, wall = [], []
+        for z, sol_z, az in levels:
             st = az.state(float(theta))
-            for P, out in ((st.outline, outlines[k]), (st.inner_wall, walls[k])):
+            for P, out in ((st.outline, outline), (st.inner_wall, wall)):
                 phi = np.arctan2(P[:, 1], P[:, 0]) - theta
                 rho = sol_z.kinematics.curve.radius(phi, order=0)[0]
                 lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - r_m) / (coning.pivot - z)
                 out.append(np.column_stack([P, z + lift]))
-    return [np.stack(o) for o in outlines], [np.stack(w) for w in walls]
+        yield np.stack(outline), np.stack(wall)
 
 
 def _teeth_of_pieces(pieces: list, state) -> list[int]:

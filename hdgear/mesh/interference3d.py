@@ -41,7 +41,9 @@ KeyboardInterrupt) ends the wait and :meth:`IntersectionPool.close` kills them.
   installs work as they do for the caller.
 * **Jobs** go to each worker through its stdin pipe and results come back,
   one framed pickle per angle, through its stdout: no temporary file, nothing
-  left behind whatever kills whom.
+  left behind whatever kills whom. The workers may be started before the jobs
+  exist (``start(expected=n)``): each builds the ring while the caller computes
+  the first angles' bands, and takes each job as it is submitted.
 * **Death of the caller.** On Linux each worker asks the kernel for SIGKILL
   when its parent dies (``prctl(PR_SET_PDEATHSIG)``); on other POSIX systems it
   checks between angles that it has not been re-parented; everywhere, a caller
@@ -65,7 +67,7 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
-from ..child import Inbox, child_command, pump
+from ..child import Inbox, child_command, feed, pump
 from ..errors import KernelError
 
 __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour", "MAX_VERTICES",
@@ -539,10 +541,12 @@ class IntersectionPool:
     manifold3d holds the GIL, so threads would not help, and a forked child can deadlock on a
     thread pool it inherits without its threads; the workers are therefore fresh interpreters
     (see the module doc for how they are started, bounded in time and tied to this process).
-    Submit every job, then :meth:`start`: each of ``workers`` processes receives the ring's
-    arguments and every ``workers``-th job, builds the ring itself and sends each result as it
-    is done, while the caller goes on with other work; :meth:`results` collects them in
-    submission order. :meth:`close` (or leaving the ``with`` block) kills whatever still runs.
+    Submit every job, then :meth:`start`; or :meth:`start` with the number of jobs ``expected``,
+    then submit them as they are made. Each of ``workers`` processes receives the ring's arguments
+    and every ``workers``-th job, builds the ring itself and sends each result as it is done, while
+    the caller goes on with other work; :meth:`results` (called once every job is submitted)
+    collects them in submission order. :meth:`close` (or leaving the ``with`` block) kills whatever
+    still runs.
 
     With ``workers=0`` nothing is started and the jobs run in :meth:`results`, in this process,
     where manifold3d's calls cannot be interrupted: for tests and single-process debugging.
@@ -577,41 +581,73 @@ class IntersectionPool:
         self._share: list[list[int]] = []
         self._inbox = None
         self._started_at: float | None = None
+        self._feeds: list = []           # per worker: the queue of pickles its feeder thread writes
+        self._feeders: list = []
+        self._submitted: list[float] = []  # per job: when it was handed over (a worker cannot start it before)
 
     def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False,
                teeth: int = 0) -> None:
-        self._jobs.append((float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric), int(teeth)))
+        """Add a job; after :meth:`start` it goes to its worker at once."""
+        job = (float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric), int(teeth))
+        index = len(self._jobs)
+        self._jobs.append(job)
+        self._submitted.append(time.monotonic())
+        if self._feeds:
+            k = index % len(self._feeds)
+            self._share[k].append(index)
+            self._feeds[k].put(pickle.dumps((index, job), protocol=pickle.HIGHEST_PROTOCOL))
 
     @property
     def pids(self) -> list[int]:
         """Process ids of the workers started and not yet closed."""
         return [p.pid for p in self._procs]
 
-    def start(self) -> None:
-        """Start the workers (nothing with ``workers=0`` or no jobs)."""
+    def start(self, expected: int | None = None) -> None:
+        """Start the workers (nothing with ``workers=0``, or no jobs submitted and none ``expected``).
+
+        ``expected``: the number of jobs there will be, submitted after this call (the workers are then
+        started at once, one per job at most, and each job is sent as it is submitted); by default every
+        job is already submitted.
+        """
         import functools
         import queue
         import subprocess
         import tempfile
         import threading
-        if self.workers < 1 or not self._jobs or self._procs:
+        total = len(self._jobs) if expected is None else max(int(expected), len(self._jobs))
+        if self.workers < 1 or not total or self._procs:
             return
-        n = min(self.workers, len(self._jobs))
+        n = min(self.workers, total)
         self._inbox = Inbox()
-        self._share = [list(range(k, len(self._jobs), n)) for k in range(n)]
+        self._share = [[] for _ in range(n)]
+        self._feeds = [queue.Queue() for _ in range(n)]
         self._started_at = time.monotonic()
         for k in range(n):
-            payload = pickle.dumps({"ring": self.ring_args, "jobs": [(i, self._jobs[i]) for i in self._share[k]]},
-                                   protocol=pickle.HIGHEST_PROTOCOL)
+            self._feeds[k].put(pickle.dumps(self.ring_args, protocol=pickle.HIGHEST_PROTOCOL))
+        for index, job in enumerate(self._jobs):                 # the jobs submitted before the start
+            self._share[index % n].append(index)
+            self._feeds[index % n].put(pickle.dumps((index, job), protocol=pickle.HIGHEST_PROTOCOL))
+        for k in range(n):
             err = tempfile.TemporaryFile(prefix="hdgear-3d-")   # nameless on Linux, removed on close
             self._errs.append(err)
             self._procs.append(subprocess.Popen(_worker_command(os.getpid(), k), stdin=subprocess.PIPE,
                                                 stdout=subprocess.PIPE, stderr=err, bufsize=0, close_fds=True))
             proc = self._procs[-1]
-            t = threading.Thread(target=pump, args=(proc, payload, functools.partial(_deliver, self._inbox, k)),
+            f = threading.Thread(target=feed, args=(proc, self._feeds[k]), name=f"hdgear-3d-feed-{k}", daemon=True)
+            self._feeders.append(f)
+            f.start()
+            t = threading.Thread(target=pump, args=(proc, None, functools.partial(_deliver, self._inbox, k)),
                                  name=f"hdgear-3d-worker-{k}", daemon=True)
             self._threads.append(t)
             t.start()
+        if expected is None:
+            self._end_feeds()
+
+    def _end_feeds(self) -> None:
+        """Tell every worker that no job follows (its stdin is closed after the last one)."""
+        feeds, self._feeds = self._feeds, []
+        for q in feeds:
+            q.put(None)
 
     def _bound(self, job: int | None) -> float:
         v = self.ring_vertices if job is None else self.ring_vertices + self._job_vertices(job)
@@ -627,6 +663,7 @@ class IntersectionPool:
         total = len(self._jobs)
         if self.workers >= 1 and self._jobs and not self._procs and self._inbox is None:
             self.start()                       # never fall back to running manifold3d here
+        self._end_feeds()
         if not self._procs:
             check = ManifoldCheck(*self.ring_args)
             out = []
@@ -641,6 +678,12 @@ class IntersectionPool:
         since = {k: self._started_at for k in todo}                   # when that began
         done = 0
 
+        def next_job(k: int, arrived: float) -> tuple[float, int | None]:
+            # worker k's next job, and when its clock starts: not before the job was handed over
+            if not todo[k]:
+                return arrived, None
+            return max(arrived, self._submitted[todo[k][0]]), todo[k][0]
+
         def take(item) -> None:
             nonlocal done
             k, arrived, body = item
@@ -653,13 +696,13 @@ class IntersectionPool:
             except Exception as exc:                       # noqa: BLE001
                 raise KernelError(f"manifold3d: 3D check worker {k} sent an unreadable reply") from exc
             if msg[0] == "ready":
-                since[k], current[k] = arrived, todo[k][0]
+                since[k], current[k] = next_job(k, arrived)
             elif msg[0] == "result":
                 _, index, res = msg
                 out[index] = res
                 todo[k].remove(index)
                 done += 1
-                since[k], current[k] = arrived, (todo[k][0] if todo[k] else None)
+                since[k], current[k] = next_job(k, arrived)
                 if progress is not None:
                     progress("3D intersections", done, total)
             else:                                          # ("error", index or None, exception or text)
@@ -725,26 +768,30 @@ class IntersectionPool:
         """Kill the workers still running and release their pipes; safe to call twice, or on an interrupt."""
         procs, self._procs = self._procs, []
         threads, self._threads = self._threads, []
+        feeders, self._feeders = self._feeders, []
         errs, self._errs = self._errs, []
         pending = None
+        self._end_feeds()                                  # a feeder waiting for a job ends
         for proc in procs:                                 # first every kill: it does not block
             try:
                 if proc.poll() is None:
                     proc.kill()
             except OSError:
                 pass
-        for proc, thread in zip(procs, threads + [None] * (len(procs) - len(threads))):
+        pad = lambda ts: ts + [None] * (len(procs) - len(ts))   # noqa: E731 - a start cut short
+        for proc, thread, feeder in zip(procs, pad(threads), pad(feeders)):
             try:
                 try:
                     proc.wait(timeout=10.0)
                 except Exception:                          # noqa: BLE001 - an unkillable worker: leave it
                     pass
-                if thread is not None:
-                    thread.join(timeout=2.0)
-                if thread is None or not thread.is_alive():
-                    for stream in (proc.stdin, proc.stdout):
-                        if stream is not None:
-                            stream.close()
+                # a stream is closed here only once its thread is done with it (the feeder closes stdin
+                # itself; closing it under a write could hand its descriptor to another file)
+                for stream, user in ((proc.stdin, feeder), (proc.stdout, thread)):
+                    if user is not None:
+                        user.join(timeout=2.0)
+                    if stream is not None and (user is None or not user.is_alive()):
+                        stream.close()
             except BaseException as exc:                   # a second Ctrl-C: finish cleaning, then raise it
                 pending = pending or exc
         for err in errs:

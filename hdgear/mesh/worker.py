@@ -1,8 +1,10 @@
 """A 3D check worker, started by :class:`~hdgear.mesh.interference3d.IntersectionPool`.
 
 Command line (after :data:`hdgear.child.BOOTSTRAP`, which keeps the current directory off ``sys.path``):
-``PARENT_PID LABEL``. Reads one pickle from stdin, ``{"ring": (bore, r_outer, width, tolerance),
-"jobs": [(index, (theta, outline, wall, symmetric, teeth)), ...]}``, builds the ring, and writes to
+``PARENT_PID LABEL``. Reads pickles from stdin one after another: first the ring,
+``(bore, r_outer, width, tolerance)``, which it builds at once, then one job per pickle,
+``(index, (theta, outline, wall, symmetric, teeth))``, each done as it arrives, until the end of
+the file. The parent may still be computing the later jobs while the first run here. It writes to
 the stdout it was given one frame per event, each an 8-byte little-endian length and a pickle:
 
 * ``("ready", seconds)`` once the ring is built;
@@ -32,12 +34,17 @@ def main(argv: list[str]) -> int:
 
     index = None
     try:
-        data = pickle.load(sys.stdin.buffer)
+        inbox = sys.stdin.buffer
+        ring = pickle.load(inbox)
         from .interference3d import ManifoldCheck
         t = time.perf_counter()
-        check = ManifoldCheck(*data["ring"])
+        check = ManifoldCheck(*ring)
         send(("ready", time.perf_counter() - t))
-        for index, job in data["jobs"]:
+        while True:
+            try:
+                index, job = pickle.load(inbox)
+            except EOFError:                              # the parent has sent every job
+                break
             exit_if_orphaned(parent)
             send(("result", index, check.intersect(*job)))
     except BrokenPipeError:                               # the parent stopped listening
