@@ -167,3 +167,76 @@ def pump(proc, payload: bytes | None, deliver) -> None:
         pass
     finally:
         deliver(None)
+
+
+class ChildCall:
+    """``func(*args, **kwargs)`` (``func`` as ``"module:name"``) running in a child process
+    (:mod:`hdgear.childcall`) while this one goes on; :meth:`result` waits for its value.
+
+    The child is started here, from the calling thread (on Linux it dies with that thread, see
+    :func:`tie_to_parent`); :meth:`close` (or leaving the ``with`` block) kills it if it still runs.
+    Waiting wakes every half second, so a Ctrl-C in this process ends the wait at once.
+    """
+
+    def __init__(self, func: str, *args, **kwargs):
+        import subprocess
+        import tempfile
+        import threading
+        payload = pickle.dumps({"func": func, "args": args, "kwargs": kwargs}, protocol=pickle.HIGHEST_PROTOCOL)
+        self.func = func
+        self._inbox = Inbox()
+        self._err = tempfile.TemporaryFile(prefix="hdgear-call-")   # nameless on Linux, removed on close
+        self.proc = subprocess.Popen(child_command("hdgear.childcall", os.getpid()), stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=self._err, bufsize=0, close_fds=True)
+        self._thread = threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put),
+                                        name=f"hdgear-call-{self.proc.pid}", daemon=True)
+        self._thread.start()
+
+    def result(self):
+        """The function's return value; raises what it raised (``KernelError`` if the child died)."""
+        from .errors import KernelError
+        while True:
+            try:
+                body = self._inbox.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            if body is None:
+                code = self.proc.wait()
+                self._err.seek(0)
+                tail = self._err.read()[-1500:].decode(errors="replace").strip()
+                how = f"was killed by signal {-code}" if code < 0 else f"ended with code {code}"
+                raise KernelError(f"the child process running {self.func} {how}" + (f": {tail}" if tail else ""))
+            kind, value = pickle.loads(body)
+            if kind == "done":
+                return value
+            if isinstance(value, BaseException):
+                raise value
+            raise KernelError(f"the child process running {self.func} failed: {value}")
+
+    def close(self) -> None:
+        """Kill the child if it still runs and release its pipes; safe to call twice."""
+        proc, self.proc = self.proc, None
+        if proc is None:
+            return
+        try:
+            if proc.poll() is None:
+                proc.kill()
+        except OSError:
+            pass
+        try:
+            proc.wait(timeout=10.0)
+        except Exception:                                  # noqa: BLE001 - an unkillable child: leave it
+            pass
+        self._thread.join(timeout=2.0)
+        if not self._thread.is_alive():
+            for stream in (proc.stdin, proc.stdout):
+                if stream is not None:
+                    stream.close()
+        self._err.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

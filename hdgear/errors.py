@@ -76,6 +76,10 @@ class DesignError(HdgearError, ValueError):
         self.reason = reason
         super().__init__(f"{parameter} = {_show(value)}: {reason}")
 
+    def __reduce__(self):
+        # pickles as it was made (a child process's error is raised again in its parent)
+        return (type(self), (self.parameter, self.value, self.reason))
+
 
 class SolverError(HdgearError, RuntimeError):
     """A root finder or integration that did not converge or failed its residual check."""

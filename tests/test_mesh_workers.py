@@ -97,6 +97,27 @@ def test_workers_do_not_import_from_the_current_directory(tmp_path, monkeypatch,
         assert a.volume_3d == pytest.approx(a.overlap_area * r.width, rel=0.02, abs=1e-6)
 
 
+def test_a_child_call_returns_its_value_and_raises_its_error_without_the_current_directory(tmp_path, monkeypatch):
+    """hdgear.child.ChildCall (the build's parts check runs in it): the value comes back, the function's
+    own exception is raised here, and planted modules in the current directory are not imported."""
+    from hdgear.child import ChildCall
+    from hdgear.errors import DesignError
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    cwd = tmp_path / "cwd"
+    (cwd / "hdgear").mkdir(parents=True)
+    for name in ("numpy", "pickle", "importlib", "tomllib"):
+        (cwd / f"{name}.py").write_text(PLANT.format(dir=str(marks), name=name))
+    (cwd / "hdgear" / "__init__.py").write_text(PLANT.format(dir=str(marks), name="hdgear"))
+    monkeypatch.chdir(cwd)
+    with ChildCall("hdgear.design:default_design") as call:
+        assert call.result() == default_design()
+    with ChildCall("hdgear.design:load_design", str(tmp_path / "missing.toml")) as call:
+        with pytest.raises(DesignError, match="missing.toml"):
+            call.result()
+    assert sorted(os.listdir(marks)) == []
+
+
 def test_workers_load_the_callers_hdgear_wherever_it_is(tmp_path):
     """A copy of the package on PYTHONPATH (as a normal install would be, outside the editable
     checkout), run from an unrelated directory: the workers load that very copy."""

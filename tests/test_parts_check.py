@@ -68,3 +68,42 @@ def test_a_circular_spline_bore_too_small_is_caught_and_fails_the_build(coarse_p
     assert built.interference and built.exit_code == 1
     assert BuildResult(design=sol.design, out_dir=None, files={}, check=Clean(),
                        parts_check=parts_check(sol, meshes, placements(sol), 1).to_json()).exit_code == 0
+
+
+def test_the_check_shared_among_child_processes_is_the_one_process_check(coarse_parts):
+    """The build runs the angles in runs of consecutive angles, each in a child process: joined in order,
+    the pieces, depths and angles are those of one process, to the bit (a shrunk bore, so there are
+    pieces to compare)."""
+    from hdgear.mesh.parts_check import PartsCheckJob, parts_check
+    sol, meshes = coarse_parts
+    V, F = meshes["circular_spline"]
+    r = np.hypot(V[:, 0], V[:, 1])
+    shrunk = {"flexspline": meshes["flexspline"], "circular_spline": (V * np.c_[(r - 0.008) / r, (r - 0.008) / r,
+                                                                              np.ones_like(r)], F)}
+    here = parts_check(sol, shrunk, placements(sol), 3).to_json()
+    job = PartsCheckJob(sol, shrunk, placements(sol), 3, children=2)
+    try:
+        assert job.runs == [[0, 1], [2]] and len(job.calls) == 2
+        shared = job.result().to_json()
+    finally:
+        job.close()
+    assert here["pieces"] and shared == here
+
+
+def test_a_child_that_dies_is_reported_and_closing_the_job_ends_the_others(coarse_parts):
+    import os
+    import signal
+    from hdgear.errors import KernelError
+    from hdgear.mesh.parts_check import PartsCheckJob
+    sol, meshes = coarse_parts
+    job = PartsCheckJob(sol, meshes, placements(sol), 4, children=2)
+    pids = [c.proc.pid for c in job.calls]
+    try:
+        os.kill(pids[0], signal.SIGKILL)
+        with pytest.raises(KernelError, match="killed by signal 9"):
+            job.result()
+    finally:
+        job.close()
+    for pid in pids:                                               # reaped: no process of that id is left
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)

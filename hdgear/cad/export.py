@@ -28,6 +28,7 @@ import csv
 import io
 import json
 import math
+import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -658,25 +659,35 @@ def export_all(solution, out_dir: Path, progress: Progress = None, check_angles:
     t0 = time.perf_counter()
     from .tessellate import triangulation
     meshes = {k: triangulation(p.shape, k) for k, p in parts.items()}
-    files.update(_deformed_files(solution, meshes, out_dir))
-    step("deformed state", t0)
-    checked = None
+    checked = job = None
     if check_angles is not None:
-        from ..mesh.parts_check import parts_check
+        # the parts' 3D check in child processes (its angles shared among them) while this one writes the
+        # deformed state, the DXF and the CSV
+        from ..mesh.parts_check import PartsCheckJob
+        t_check = time.perf_counter()
+        job = PartsCheckJob(solution, meshes, placements(solution), check_angles, children=parts_check_children())
+    try:
+        files.update(_deformed_files(solution, meshes, out_dir))
+        step("deformed state", t0)
+        dxf = {}
+        for name, part in parts.items():
+            t0 = time.perf_counter()
+            outline = dxf_outline(part.profile, ex.dxf, exact_curves(solution, name), ex.spline_tol)
+            files[f"{name}.dxf"] = write_dxf(out_dir / f"{name}.dxf", part.profile, _dxf_circles(solution, name),
+                                             outline=outline)
+            dxf[name] = outline[1]
+            step(f"DXF {name}", t0)
         t0 = time.perf_counter()
-        checked = parts_check(solution, meshes, placements(solution), check_angles).to_json()
-        step("3D check of the parts", t0)
-    dxf = {}
-    for name, part in parts.items():
-        t0 = time.perf_counter()
-        outline = dxf_outline(part.profile, ex.dxf, exact_curves(solution, name), ex.spline_tol)
-        files[f"{name}.dxf"] = write_dxf(out_dir / f"{name}.dxf", part.profile, _dxf_circles(solution, name),
-                                         outline=outline)
-        dxf[name] = outline[1]
-        step(f"DXF {name}", t0)
-    t0 = time.perf_counter()
-    files["profiles.csv"] = write_csv(out_dir / "profiles.csv", solution)
-    step("CSV profiles", t0)
+        files["profiles.csv"] = write_csv(out_dir / "profiles.csv", solution)
+        step("CSV profiles", t0)
+        if job is not None:
+            t0 = time.perf_counter()
+            checked = job.result().to_json()
+            step("3D check of the parts", t0)
+            times["3D check of the parts (from its start)"] = time.perf_counter() - t_check
+    finally:
+        if job is not None:
+            job.close()
     t0 = time.perf_counter()
     report = cad_report(solution, parts, triangles, files, times, dxf)
     if checked is not None:
@@ -685,6 +696,13 @@ def export_all(solution, out_dir: Path, progress: Progress = None, check_angles:
                                        lambda p: p.write_text(json.dumps(report, indent=2), encoding="utf-8"))
     step("CAD report", t0)
     return files
+
+
+def parts_check_children() -> int:
+    """Child processes for the parts' 3D check in a build: one per core, at most 4. On two cores the
+    check's two halves share the cores with this process's deformed state, DXF and CSV at first, then
+    have them to themselves."""
+    return max(1, min(4, os.cpu_count() or 1))
 
 
 def _deformed_files(solution, meshes: dict, out_dir: Path) -> dict[str, Path]:

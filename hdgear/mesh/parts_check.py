@@ -24,7 +24,7 @@ import numpy as np
 
 from ..analysis.assembly import mesh_period
 
-__all__ = ["PartsCheck", "parts_check"]
+__all__ = ["PartsCheck", "PartsCheckJob", "parts_check", "check_angles"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ class PartsCheck:
                 "deepest_by_angle_mm": [float(d) for d in self.deepest], "pieces": self.pieces}
 
 
-def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsCheck:
+def parts_check(solution, meshes: dict, placements: dict, angles: int, children: int = 0) -> PartsCheck:
     """Intersect the parts' meshes at ``angles`` wave-generator angles over one mesh period.
 
     Parameters
@@ -78,7 +78,60 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
     placements : dict
         part name → (x, y, z, rotation about Z), as :func:`hdgear.dimensions.placements`.
     angles : int
+    children : int
+        Child processes to share the angles among (:class:`PartsCheckJob`); 0 checks them here.
     """
+    job = PartsCheckJob(solution, meshes, placements, angles, children)
+    try:
+        return job.result()
+    finally:
+        job.close()
+
+
+class PartsCheckJob:
+    """:func:`parts_check` started now and collected by :meth:`result`, so that its caller (the solids
+    process) writes its other files meanwhile.
+
+    With ``children`` ≥ 1 the angles are split into that many runs of consecutive angles (at most one
+    per angle), each checked in a child process (:class:`hdgear.child.ChildCall`: killed with its
+    parent, or by :meth:`close`); the runs are joined in order, so the result is the one a single
+    process gives, piece for piece. With 0 nothing starts and :meth:`result` checks every angle here.
+    """
+
+    def __init__(self, solution, meshes: dict, placements: dict, angles: int, children: int = 0):
+        self.args = (solution, {k: meshes[k] for k in ("flexspline", "circular_spline")}, placements, int(angles))
+        runs = [r for r in np.array_split(np.arange(int(angles)), max(1, min(int(children), int(angles)))) if len(r)]
+        self.runs = [[int(i) for i in r] for r in runs]
+        self.calls = []
+        if children >= 1:
+            from ..child import ChildCall
+            try:
+                for run in self.runs:
+                    self.calls.append(ChildCall("hdgear.mesh.parts_check:check_angles", *self.args, run))
+            except BaseException:
+                self.close()
+                raise
+
+    def result(self) -> PartsCheck:
+        if self.calls:
+            done = [call.result() for call in self.calls]
+        else:
+            done = [check_angles(*self.args, run) for run in self.runs]
+        solution = self.args[0]
+        d = solution.design
+        thetas = [t for part in done for t in part[0]]
+        deepest = [v for part in done for v in part[1]]
+        pieces = [p for part in done for p in part[2]]
+        return PartsCheck(thetas, deepest, float(d.check.interference_tol), 2.0 * float(d.export.stl_linear), pieces)
+
+    def close(self) -> None:
+        calls, self.calls = self.calls, []
+        for call in calls:
+            call.close()
+
+
+def check_angles(solution, meshes: dict, placements: dict, angles: int, indices) -> tuple[list, list, list]:
+    """(thetas, deepest, pieces) of :class:`PartsCheck` for the angles numbered ``indices`` of ``angles``."""
     from .deformed import DeformationField, axial_cuts, refine_axially
     from .deformed_interference import deformed_interference, placed_manifold
     d = solution.design
@@ -87,7 +140,9 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
     # the same at every angle: the flexspline's mesh refined at the axial cuts, the circular spline's manifold
     flexspline = refine_axially(*meshes["flexspline"], axial_cuts(solution))
     circular_spline = placed_manifold(meshes["circular_spline"], cs_z)
-    thetas = [float(t) for t in np.arange(int(angles)) * mesh_period(d.gear.z_circ) / int(angles)]
+    period = mesh_period(d.gear.z_circ)
+    thetas = [float(t) for t in np.arange(int(angles)) * period / int(angles)]
+    thetas = [thetas[i] for i in indices]
     tol = float(d.check.interference_tol)
     # each piece's depth on five sections across the face, its two ends among them (a coned cup's
     # penetration is deepest at a face end; a straight cup's hundred pieces measured every 0.25 mm
@@ -101,4 +156,4 @@ def parts_check(solution, meshes: dict, placements: dict, angles: int) -> PartsC
         pieces += [{"theta_deg": float(np.degrees(theta)), "tooth": p.tooth, "flank": p.flank,
                     "z_mm": [p.z_min, p.z_max],
                     "depth_mm": p.depth, "volume_mm3": p.volume} for p in found if p.depth > tol]
-    return PartsCheck(thetas, deepest, tol, 2.0 * float(d.export.stl_linear), pieces)
+    return thetas, deepest, pieces
