@@ -15,7 +15,8 @@ another in one invocation of this script so that they share the machine's state:
 For each build it prints the wall and CPU time of every stage (CPU of this process;
 the children's CPU, the solids' process and the 3D check's workers, is the line
 ``children CPU``), the figure draws per file written, and the ratio of its wall time
-to the floor's. Medians over --repeat runs (default 3). Not a test: these machines
+to the floor's (the floor is run twice a round, before the builds). Medians over --repeat runs
+(default 3). Not a test: these machines
 are shared and noisy; the ratios are what to compare between machines.
 
     python benchmarks/bench_build.py [--repeat N] [--in-process] [--design FILE]
@@ -122,9 +123,12 @@ def main() -> None:
     floor_parts = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeat):             # interleaved: a slow spell of the machine hits every kind
-            w, f = _run(FLOOR, args.design, Path(tmp) / f"ring{k}.step")
-            walls["floor"].append(w)
-            floor_parts.append(f)
+            # the floor before and after the builds of each round: its import of cadquery varied 2.8-8.4 s
+            # between runs on this shared machine, so one floor a round made the ratio as noisy as that
+            for j in range(2):
+                w, f = _run(FLOOR, args.design, Path(tmp) / f"ring{k}-{j}.step")
+                walls["floor"].append(w)
+                floor_parts.append(f)
             for m in modes:
                 w, t = _run(BUILD, args.design, Path(tmp) / f"out{k}{m}", m)
                 walls[m].append(w)
@@ -132,7 +136,8 @@ def main() -> None:
                 stage_cpu[m].append({**t["cpu"], "process wall": w})
                 draws[m] = (t["figure draws"], t["figure files"])
     floor = statistics.median(walls["floor"])
-    print(f"floor (import cadquery, solve, circular-spline solid and STEP), median of {args.repeat}:")
+    print(f"floor (import cadquery, solve, circular-spline solid and STEP), median of {len(walls['floor'])} "
+          f"(two a round): {', '.join(f'{w:.2f}' for w in walls['floor'])} s")
     for key in floor_parts[0]:
         print(f"  {key:<22}{_median(floor_parts, key):8.2f} s")
     print(f"  {'process wall':<22}{floor:8.2f} s\n")
@@ -154,11 +159,10 @@ def main() -> None:
         print(f"{s:<26}{cells}")
     print()
     for m in modes:
-        ratios = [w / f for w, f in zip(walls[m], walls["floor"])]
         n_draws, n_files = draws[m]
         per = f"{n_draws} figure draws for {n_files} files" if n_files else "no figures"
-        print(f"{names[m]:<26} {statistics.median(walls[m]):6.2f} s = {statistics.median(ratios):.2f}x the floor "
-              f"(median of the paired ratios); {per}")
+        print(f"{names[m]:<26} {statistics.median(walls[m]):6.2f} s = {statistics.median(walls[m]) / floor:.2f}x "
+              f"the floor (ratio of the medians); {per}")
     print("\naims (issue 13): the default build within 2.5x of the floor; every figure drawn once per format")
 
 
