@@ -25,6 +25,8 @@ from hdgear.mesh import interference3d as i3
 from hdgear.mesh.interference3d import MAX_VERTICES, IntersectionPool, clean_contour
 from hdgear.solution import solve
 
+m3 = pytest.importorskip("manifold3d")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -165,6 +167,8 @@ from hdgear.analysis.check import run_check
 from hdgear.design import default_design
 from hdgear.mesh import interference3d as i3
 from hdgear.solution import solve
+
+m3 = pytest.importorskip("manifold3d")
 
 def circle(r, n, wave):
     a = np.linspace(0, 2 * np.pi, n, endpoint=False)
@@ -437,3 +441,35 @@ def test_an_interrupt_while_waiting_on_the_inbox_is_always_a_keyboard_interrupt(
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
     assert other == 0
+
+
+def _band(contour: np.ndarray, levels: int = 3) -> np.ndarray:
+    """``contour`` (n, 2) stacked at z = 0, 1, 2 ...: (levels, n, 3)."""
+    return np.stack([np.column_stack([contour, np.full(len(contour), float(z))]) for z in range(levels)])
+
+
+@pytest.mark.parametrize("bad,match", [
+    (np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, -1.0]]), "the flexspline's tooth top at z = 1 mm crosses itself"),
+    (np.array([[0, 0], [4, 0], [4, 4], [0, 4]])[::-1], "tooth top at z = 1 mm encloses a signed area of -16"),
+    (np.array([[0, 0], [4, 0], [4, 0], [4, 4], [0, 4.0]]), "tooth top at z = 1 mm repeats a point"),
+    (np.array([[0, 0], [4, 0], [np.nan, 4], [0, 4.0]]), "tooth top at z = 1 mm has 1 non-finite"),
+])
+def test_a_band_section_that_fails_is_named_by_its_z(bad, match):
+    """The ruled band's sections are checked all at once; a bad one is still named, the first in order."""
+    good = circle(10.0, len(bad)) / 5.0 + 20.0
+    P = _band(good)
+    P[1, :, :2] = bad
+    pieces = [((_band(circle(10.0, 50)), "outline"), []), ((P, "tooth top"), [])]
+    with pytest.raises(KernelError, match=match):
+        i3._ruled_mesh(pieces)
+
+
+def test_a_ruled_band_is_the_closed_loft_of_its_sections():
+    """Two tooth tops and a holed ring, lofted: one closed manifold of the volume the sections give."""
+    ring = ((_band(circle(10.0, 400)), "outline"), [(_band(circle(9.0, 300)), "inner wall")])
+    tops = [((_band(circle(1.0, 60) + [30.0 * k, 0.0]), "tooth top"), []) for k in (1, 2)]
+    solid = i3._checked(m3.Manifold(i3._ruled_mesh([ring] + tops)), "a test band")
+    area = lambda r, n: 0.5 * n * r * r * np.sin(2 * np.pi / n)          # noqa: E731 - a regular n-gon
+    assert solid.volume() == pytest.approx(2.0 * (area(10.0, 400) - area(9.0, 300) + 2 * area(1.0, 60)), rel=1e-9)
+    assert len(solid.decompose()) == 3
+    assert solid.genus() == -1                    # 1 − χ/2 over all: the ring's χ = 0, each top's 2

@@ -450,29 +450,29 @@ def _ruled_mesh(pieces) -> m3.Mesh64:
     its outer contour then its holes; neighbouring sections are joined by ruled quads (an outer
     contour's faces point out of it, a hole's into the hole), the first and last sections capped.
     """
+    _check_sections(pieces)
     verts, tris, base = [], [], 0
     for outer, holes in pieces:
         contours = [outer] + list(holes)
         L = outer[0].shape[0]
-        for P, what in contours:
-            for k in range(L):
-                where = f"the flexspline's {what} at z = {P[k, 0, 2]:.4g} mm"
-                if len(clean_contour(P[k, :, :2], where)) != P.shape[1]:
-                    raise KernelError(f"manifold3d: {where} repeats a point; report the design")
         sizes = [P.shape[1] for P, _ in contours]
         S = sum(sizes)                                          # vertices per section
         starts = np.cumsum([0] + sizes[:-1])
-        for k in range(L - 1):
-            for (P, _), n0, outside in zip(contours, starts, [True] + [False] * len(holes)):
-                i = np.arange(P.shape[1])
-                j = (i + 1) % P.shape[1]
-                a, b = base + k * S + n0, base + (k + 1) * S + n0
-                if outside:                 # ccw seen from +z: outward is right of travel
-                    tris.append(np.stack([a + i, a + j, b + j], -1))
-                    tris.append(np.stack([a + i, b + j, b + i], -1))
-                else:                       # a hole, ccw too: the material is outside it
-                    tris.append(np.stack([a + i, b + j, a + j], -1))
-                    tris.append(np.stack([a + i, b + i, b + j], -1))
+        # the ruled quads of every pair of neighbouring sections at once, in the order section pair k,
+        # then contour, then the quads' first and second triangles
+        k = np.arange(L - 1)[:, None]
+        strips = []
+        for (P, _), n0, outside in zip(contours, starts, [True] + [False] * len(holes)):
+            i = np.arange(P.shape[1])[None, :]
+            j = (i + 1) % P.shape[1]
+            a, b = base + k * S + n0, base + (k + 1) * S + n0
+            if outside:                     # ccw seen from +z: outward is right of travel
+                first, second = np.stack([a + i, a + j, b + j], -1), np.stack([a + i, b + j, b + i], -1)
+            else:                           # a hole, ccw too: the material is outside it
+                first, second = np.stack([a + i, b + j, a + j], -1), np.stack([a + i, b + i, b + j], -1)
+            strips.append(np.concatenate([first, second], axis=1))             # (L − 1, 2n, 3)
+        if L > 1:
+            tris.append(np.concatenate(strips, axis=1).reshape(-1, 3))
         # triangulate indexes the outer contour, then each hole reversed
         loops = [outer[0][0, :, :2]] + [P[0, ::-1, :2] for P, _ in holes]
         cap = np.asarray(m3.triangulate([np.ascontiguousarray(q) for q in loops]), dtype=np.int64)
@@ -485,6 +485,38 @@ def _ruled_mesh(pieces) -> m3.Mesh64:
         base += L * S
     return m3.Mesh64(np.ascontiguousarray(np.concatenate(verts)),
                      np.ascontiguousarray(np.concatenate(tris), dtype=np.uint64))
+
+
+def _check_sections(pieces) -> None:
+    """Every section contour of :func:`_ruled_mesh`'s ``pieces`` checked as :func:`clean_contour` checks it,
+    none allowed to drop a point: all contours at once (a coned band's tooth tops are thousands of small
+    contours), and contour by contour, in order, only to name the first that fails."""
+    import shapely
+    rings = [(P[k, :, :2], P[k, 0, 2], what) for outer, holes in pieces for P, what in [outer, *holes]
+             for k in range(P.shape[0])]
+    if not rings:
+        return
+    sizes = np.array([len(q) for q, _, _ in rings])
+    ok = bool((sizes >= 3).all() and sizes.max() <= MAX_VERTICES)
+    if ok:
+        P = np.concatenate([q for q, _, _ in rings]).astype(float)
+        ends = np.cumsum(sizes)
+        starts = ends - sizes
+        prev = np.arange(len(P)) - 1
+        prev[starts] = ends - 1                                    # each contour's predecessor, cyclically
+        step = np.abs(P - P[prev]).max(axis=1)
+        cross = P[prev, 0] * P[:, 1] - P[:, 0] * P[prev, 1]
+        area = 0.5 * np.add.reduceat(cross, starts)
+        ring_of = np.repeat(np.arange(len(rings)), sizes)
+        ok = bool(np.isfinite(P).all() and (step > _SAME_POINT).all() and (area > 0.0).all()
+                  and shapely.is_simple(shapely.linearrings(P, indices=ring_of)).all())
+    if ok:
+        return
+    for q, z, what in rings:                       # the first one that fails raises, as it always did
+        where = f"the flexspline's {what} at z = {z:.4g} mm"
+        if len(clean_contour(q, where)) != len(q):
+            raise KernelError(f"manifold3d: {where} repeats a point; report the design")
+    # (every contour passed on its own: the batch's area, summed in another order, was at round-off)
 
 
 def _levels(z: np.ndarray) -> list[float]:
