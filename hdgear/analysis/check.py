@@ -487,15 +487,19 @@ def iter_coned_sections(solution: Solution, asm: Assembly, thetas, against=None)
         levels.append((float(z), sol_z, Assembly(sol_z, against, sag=asm.sag, tooth_polygon=tooth, samples=samples,
                                                  tip_span=None if relief is None else relief.tip_span)))
     for theta in thetas:
-        outline, wall = [], []
-        for z, sol_z, az in levels:
+        outline = wall = None
+        for level, (z, sol_z, az) in enumerate(levels):
             st = az.state(float(theta))
+            if outline is None:            # every section has the design section's points (``samples``)
+                outline = np.empty((len(levels), len(st.outline), 3))
+                wall = np.empty((len(levels), len(st.inner_wall), 3))
             for P, out in ((st.outline, outline), (st.inner_wall, wall)):
                 phi = np.arctan2(P[:, 1], P[:, 0]) - theta
                 rho = sol_z.kinematics.curve.radius(phi, order=0)[0]
                 lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - r_m) / (coning.pivot - z)
-                out.append(np.column_stack([P, z + lift]))
-        yield np.stack(outline), np.stack(wall)
+                out[level, :, :2] = P
+                out[level, :, 2] = z + lift
+        yield outline, wall
 
 
 def _teeth_of_pieces(pieces: list, state) -> list[int]:
