@@ -56,6 +56,15 @@ raise SystemExit(importlib.import_module(sys.argv[2]).main(sys.argv[3:]))
 """
 
 
+def usable_cores() -> int:
+    """The cores this process may run on: its CPU affinity where the system reports one (a container or
+    ``taskset`` may allow fewer than the machine has), else ``os.cpu_count()``; at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
 def child_command(module: str, *args) -> list[str]:
     """The command line that runs ``module.main(args)`` in a fresh interpreter, as described above."""
     import hdgear

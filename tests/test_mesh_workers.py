@@ -473,3 +473,29 @@ def test_a_ruled_band_is_the_closed_loft_of_its_sections():
     assert solid.volume() == pytest.approx(2.0 * (area(10.0, 400) - area(9.0, 300) + 2 * area(1.0, 60)), rel=1e-9)
     assert len(solid.decompose()) == 3
     assert solid.genus() == -1                    # 1 − χ/2 over all: the ring's χ = 0, each top's 2
+
+
+def test_the_cores_counted_are_those_this_process_may_use(monkeypatch):
+    """A container or ``taskset`` may give a process fewer cores than the machine has: the 3D workers, the
+    parts check's children and the field's threads count those (CPU affinity), not the machine's."""
+    from hdgear import child
+    from hdgear.cad.export import parts_check_children
+    monkeypatch.setattr(child.os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    monkeypatch.setattr(child.os, "cpu_count", lambda: 64)
+    assert child.usable_cores() == 1 and parts_check_children() == 1
+    monkeypatch.delattr(child.os, "sched_getaffinity", raising=False)
+    assert child.usable_cores() == 64 and parts_check_children() == 4
+
+
+def test_a_check_on_one_allowed_core_starts_one_worker(monkeypatch, solution):
+    from hdgear import child
+    seen = {}
+    start = IntersectionPool.start
+
+    def recording_start(self, *a, **k):
+        start(self, *a, **k)
+        seen["pids"] = list(self.pids)
+    monkeypatch.setattr(IntersectionPool, "start", recording_start)
+    monkeypatch.setattr(child, "usable_cores", lambda: 1)
+    run_check(solution, angles=2, sections=False)
+    assert len(seen["pids"]) == 1

@@ -28,7 +28,6 @@ import csv
 import io
 import json
 import math
-import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -702,7 +701,8 @@ def parts_check_children() -> int:
     """Child processes for the parts' 3D check in a build: one per core, at most 4. On two cores the
     check's two halves share the cores with this process's deformed state, DXF and CSV at first, then
     have them to themselves."""
-    return max(1, min(4, os.cpu_count() or 1))
+    from ..child import usable_cores
+    return min(4, usable_cores())
 
 
 def _deformed_files(solution, meshes: dict, out_dir: Path) -> dict[str, Path]:

@@ -48,7 +48,6 @@ wall); the chord error that remains is measured by :func:`axial_chord_error`.
 from __future__ import annotations
 
 import copy
-import os
 from dataclasses import dataclass, fields
 
 import manifold3d as m3
@@ -239,7 +238,8 @@ class DeformationField:
         whatever the kinematics compute once and keep is computed before the others run.
         """
         P = np.asarray(points, float)
-        workers = min(4, os.cpu_count() or 1)
+        from ..child import usable_cores
+        workers = min(4, usable_cores())
         pointwise = all(kin is None or kin.curve.pointwise for kin in self.kinematics)
         if workers < 2 or len(P) < THREADED_POINTS or not pointwise:
             return self._deform(P, theta, tilt)

@@ -149,7 +149,8 @@ def connect(scheduler: str | None = None, workers: int | None = None, wait: floa
             raise DesignError("--scheduler", scheduler, f"no worker joined the scheduler within {wait:g} s") from None
         description = f"scheduler {client.scheduler.address}"
     else:
-        n = workers or os.cpu_count() or 1
+        from ..child import usable_cores
+        n = workers or usable_cores()
         import dask
         with dask.config.set({**LOCAL_CONFIG, "distributed.nanny.pre-spawn-environ": dict(WORKER_ENV)}):
             # the scheduler's HTTP server always starts: on a free port of this machine only, so that
