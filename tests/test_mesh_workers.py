@@ -168,8 +168,6 @@ from hdgear.design import default_design
 from hdgear.mesh import interference3d as i3
 from hdgear.solution import solve
 
-m3 = pytest.importorskip("manifold3d")
-
 def circle(r, n, wave):
     a = np.linspace(0, 2 * np.pi, n, endpoint=False)
     rr = r + wave * np.sin(37 * a)
