@@ -175,3 +175,28 @@ def test_the_distance_grid_of_a_large_module_keeps_its_node_count_and_its_bound(
     got = eng.signed_distance_near(P, 0.05)
     low = (got <= 0.05) | (exact <= 0.05)
     assert np.array_equal(got[low], exact[low]) and (got[~low] <= exact[~low]).all()
+
+
+def test_the_distance_grid_is_made_once_per_circular_spline():
+    """Engines of one circular spline (a check's sections, the relief's, the design section's) share its
+    grid, which holds the values a fresh one computes; another circular spline gets its own."""
+    from conftest import COARSE
+
+    from hdgear.analysis import clearance
+    from hdgear.design import default_design
+    from hdgear.solution import solve
+    from hdgear.analysis.relief import section_solution
+    from hdgear.geometry.coning import Coning
+    sol = solve(default_design().with_changes(**COARSE))
+    a = ClearanceEngine(Assembly(sol), 0.01)
+    coning = Coning.of(sol.design)
+    end = section_solution(sol, coning, float(coning.width))       # the face's other end: its own deformation
+    assert end is not sol
+    b = ClearanceEngine(Assembly(end, sol), 0.02)
+    ga, gb = a._grid, b._grid
+    assert ga is gb and not ga[3].flags.writeable
+    fresh = a._make_grid()
+    assert all(np.array_equal(x, y) for x, y in zip(ga, fresh))
+    other = solve(default_design().with_changes(**{**COARSE, "circular_spline": {"backlash": 0.004}}))
+    assert ClearanceEngine(Assembly(other), 0.01)._grid is not ga
+    assert len(clearance._GRIDS) <= clearance._GRIDS_KEPT

@@ -127,6 +127,11 @@ class ToothClearance:
                               engaged=rep(self.engaged))
 
 
+#: The distance grids made in this process, by window (:meth:`ClearanceEngine._grid`), the oldest dropped first.
+_GRIDS: dict = {}
+_GRIDS_KEPT = 4
+
+
 class ClearanceEngine:
     """Clearances of an :class:`Assembly`, vectorised over all teeth of a state."""
 
@@ -244,6 +249,24 @@ class ClearanceEngine:
 
     @cached_property
     def _grid(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        """:meth:`_make_grid`, kept per window: every section of a check, the relief's engines and the design
+        section share one circular spline, so its grid is made once (keyed by the window's bytes, the pitch
+        and the tip radius; the values are the ones a fresh engine computes)."""
+        import hashlib
+        key = (hashlib.blake2b(np.ascontiguousarray(self.window).tobytes(), digest_size=16).digest(),
+               self.window.shape, float(self.asm.pitch_circ), float(self.asm.r_add))
+        grid = _GRIDS.get(key)
+        if grid is None:
+            grid = self._make_grid()
+            for a in grid:
+                if isinstance(a, np.ndarray):
+                    a.flags.writeable = False              # shared by every engine of this window
+            if len(_GRIDS) >= _GRIDS_KEPT:
+                _GRIDS.pop(next(iter(_GRIDS)))
+            _GRIDS[key] = grid
+        return grid
+
+    def _make_grid(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """(corner, step, shape, signed distances) of a grid over space 0 and its two tooth sides: the
         window within a pitch of +X, with a margin of 0.1 mm or a quarter pitch, the smaller. The window
         runs on half a space past that pitch each way, so no point of the grid is nearest one of its open
