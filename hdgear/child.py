@@ -112,6 +112,28 @@ def frame_sender():
     return send
 
 
+def serve(argv: list[str], body, error_frame=None) -> int:
+    """A child's ``main``: ignore SIGINT (the parent handles Ctrl-C and kills its children), tie this
+    process to its parent (``argv[0]``, its pid), keep the original stdout for frames, then run
+    ``body(send, parent)``. Returns the exit code: 0, or 1 after an error, which is sent to the parent as
+    ``error_frame(err)`` (default ``("error", err)``) if the parent still listens."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = int(argv[0])
+    tie_to_parent(parent)
+    send = frame_sender()                                 # stray prints go to stderr, not the frames
+    try:
+        body(send, parent)
+    except BrokenPipeError:                               # the parent stopped listening
+        return 1
+    except BaseException as err:                          # noqa: BLE001 - sent to the parent
+        try:
+            send(sendable(("error", err) if error_frame is None else error_frame(err)))
+        except OSError:
+            pass
+        return 1
+    return 0
+
+
 def sendable(frame: tuple) -> tuple:
     """``frame`` if it pickles and unpickles (some exception classes do not round-trip), else the
     same frame with each exception in it replaced by its type and text."""

@@ -12,30 +12,17 @@ from __future__ import annotations
 
 import importlib
 import pickle
-import signal
 import sys
 
-from .child import frame_sender, sendable, tie_to_parent
+from .child import serve
 
 
 def main(argv: list[str]) -> int:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)          # the parent handles Ctrl-C
-    tie_to_parent(int(argv[0]))
-    send = frame_sender()                                 # stray prints go to stderr, not the frame
-    try:
+    def body(send, parent) -> None:
         job = pickle.load(sys.stdin.buffer)
         module, name = job["func"].split(":")
-        value = getattr(importlib.import_module(module), name)(*job["args"], **job["kwargs"])
-        send(("done", value))
-    except BrokenPipeError:                               # the parent stopped listening
-        return 1
-    except Exception as err:                              # noqa: BLE001 - sent to the parent
-        try:
-            send(sendable(("error", err)))
-        except OSError:
-            pass
-        return 1
-    return 0
+        send(("done", getattr(importlib.import_module(module), name)(*job["args"], **job["kwargs"])))
+    return serve(argv, body)
 
 
 if __name__ == "__main__":

@@ -29,13 +29,12 @@ import logging
 import os
 import pickle
 import queue
-import signal
 import subprocess
 import sys
 import threading
 from pathlib import Path
 
-from ..child import Inbox, child_command, frame_sender, pump, sendable, tie_to_parent
+from ..child import Inbox, child_command, pump, serve
 from ..errors import KernelError
 
 #: s: the longest the build's process waits for the child without looking at signals
@@ -181,14 +180,11 @@ class _Forward(logging.Handler):
 
 
 def main(argv: list[str]) -> int:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)          # the build's process handles Ctrl-C
-    tie_to_parent(int(argv[0]))
-    send = frame_sender()
-    log = logging.getLogger("hdgear")
-    log.addHandler(_Forward(send))
-    log.setLevel(logging.DEBUG)
-    log.propagate = False
-    try:
+    def body(send, parent) -> None:
+        log = logging.getLogger("hdgear")
+        log.addHandler(_Forward(send))
+        log.setLevel(logging.DEBUG)
+        log.propagate = False
         from .export import export_all       # OCP's import, while the build's process may still be solving
         job = pickle.load(sys.stdin.buffer)
         files = export_all(job["solution"], Path(job["out_dir"]),
@@ -196,12 +192,4 @@ def main(argv: list[str]) -> int:
                            check_angles=job.get("check_angles"))
         send(("done", {name: str(p) for name, p in files.items()}))
         os._exit(0)         # every file is closed: skip tearing down the OCC shapes, which takes seconds
-    except BrokenPipeError:                               # the build stopped listening
-        return 1
-    except BaseException as err:                          # noqa: BLE001 - re-raised by the build
-        try:
-            send(sendable(("error", err)))
-        except OSError:
-            pass
-        return 1
-    return 0
+    return serve(argv, body)        # an error is sent to the build, which raises it again

@@ -19,21 +19,17 @@ parent handles Ctrl-C and kills its workers); the worker dies with its parent (s
 from __future__ import annotations
 
 import pickle
-import signal
 import sys
 import time
 
-from ..child import exit_if_orphaned, frame_sender, sendable, tie_to_parent
+from ..child import exit_if_orphaned, serve
 
 
 def main(argv: list[str]) -> int:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)          # the parent handles Ctrl-C
-    parent = int(argv[0])
-    tie_to_parent(parent)
-    send = frame_sender()                                 # stray prints go to stderr, not the frames
-
     index = None
-    try:
+
+    def body(send, parent) -> None:
+        nonlocal index
         inbox = sys.stdin.buffer
         ring = pickle.load(inbox)
         from .interference3d import ManifoldCheck
@@ -47,15 +43,7 @@ def main(argv: list[str]) -> int:
                 break
             exit_if_orphaned(parent)
             send(("result", index, check.intersect(*job)))
-    except BrokenPipeError:                               # the parent stopped listening
-        return 1
-    except Exception as err:                              # noqa: BLE001 - sent to the parent
-        try:
-            send(sendable(("error", index, err)))
-        except OSError:
-            pass
-        return 1
-    return 0
+    return serve(argv, body, lambda err: ("error", index, err))
 
 
 if __name__ == "__main__":
