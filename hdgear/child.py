@@ -163,11 +163,16 @@ def read_frame(fd: int) -> bytes | None:
 
 
 def feed(proc, source) -> None:
-    """Write ``source`` to the child's stdin and close it: bytes, or a ``queue.Queue`` of bytes ended by
-    None (a child fed while it works; see :func:`pump`). A child that is gone ends the feed quietly (its
+    """Write ``source`` to the child's stdin and close it: bytes, a list of bytes, or a queue of bytes
+    ended by None (a child fed while it works). A child that is gone ends the feed quietly (its
     exit code tells why); the rest of the queue is still taken, to its None."""
     fd = proc.stdin.fileno()
-    chunks = [source] if isinstance(source, (bytes, bytearray, memoryview)) else iter(source.get, None)
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        chunks = [source]
+    elif isinstance(source, (list, tuple)):
+        chunks = source
+    else:
+        chunks = iter(source.get, None)
     alive = True
     try:
         for chunk in chunks:
@@ -204,24 +209,43 @@ class ChildCall:
     """``func(*args, **kwargs)`` (``func`` as ``"module:name"``) running in a child process
     (:mod:`hdgear.childcall`) while this one goes on; :meth:`result` waits for its value.
 
+    ``shared``: the pickle of a tuple of leading arguments, made once by the caller for several calls
+    (each child reads it after its own arguments; the caller holds one copy, not one per child).
+
     The child is started here, from the calling thread (on Linux it dies with that thread, see
     :func:`tie_to_parent`); :meth:`close` (or leaving the ``with`` block) kills it if it still runs.
     Waiting wakes every half second, so a Ctrl-C in this process ends the wait at once.
     """
 
-    def __init__(self, func: str, *args, **kwargs):
+    def __init__(self, func: str, *args, shared: bytes | None = None, **kwargs):
         import subprocess
         import tempfile
         import threading
-        payload = pickle.dumps({"func": func, "args": args, "kwargs": kwargs}, protocol=pickle.HIGHEST_PROTOCOL)
+        head = pickle.dumps({"func": func, "shared": shared is not None, "args": args, "kwargs": kwargs},
+                            protocol=pickle.HIGHEST_PROTOCOL)
         self.func = func
         self._inbox = Inbox()
+        self._thread = None
         self._err = tempfile.TemporaryFile(prefix="hdgear-call-")   # nameless on Linux, removed on close
         self.proc = subprocess.Popen(child_command("hdgear.childcall", os.getpid()), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self._err, bufsize=0, close_fds=True)
-        self._thread = threading.Thread(target=pump, args=(self.proc, payload, self._inbox.put),
-                                        name=f"hdgear-call-{self.proc.pid}", daemon=True)
-        self._thread.start()
+        try:
+            thread = threading.Thread(target=self._talk,
+                                      args=(self.proc, [head] + ([shared] if shared is not None else [])),
+                                      name=f"hdgear-call-{self.proc.pid}", daemon=True)
+            thread.start()
+            self._thread = thread
+        except BaseException:
+            self.close()
+            raise
+
+    def _talk(self, proc, chunks: list) -> None:
+        """Thread body: feed the call, let go of it, then pass on the frames (``None`` at the end)."""
+        try:
+            feed(proc, chunks)
+            chunks.clear()
+        finally:
+            pump(proc, None, self._inbox.put)
 
     def result(self):
         """The function's return value; raises what it raised (``KernelError`` if the child died)."""
@@ -244,22 +268,27 @@ class ChildCall:
                 raise value
             raise KernelError(f"the child process running {self.func} failed: {value}")
 
+    def kill(self) -> None:
+        """Kill the child if it still runs, without waiting (see :meth:`close`)."""
+        try:
+            if self.proc is not None and self.proc.poll() is None:
+                self.proc.kill()
+        except OSError:
+            pass
+
     def close(self) -> None:
-        """Kill the child if it still runs and release its pipes; safe to call twice."""
+        """Kill the child if it still runs, reap it and release its pipes; safe to call twice."""
+        self.kill()
         proc, self.proc = self.proc, None
         if proc is None:
             return
         try:
-            if proc.poll() is None:
-                proc.kill()
-        except OSError:
-            pass
-        try:
             proc.wait(timeout=10.0)
         except Exception:                                  # noqa: BLE001 - an unkillable child: leave it
             pass
-        self._thread.join(timeout=2.0)
-        if not self._thread.is_alive():
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        if self._thread is None or not self._thread.is_alive():
             for stream in (proc.stdin, proc.stdout):
                 if stream is not None:
                     stream.close()
@@ -271,3 +300,18 @@ class ChildCall:
     def __exit__(self, *exc):
         self.close()
         return False
+
+
+def close_all(calls) -> None:
+    """Close several :class:`ChildCall`: every child killed first (that does not block), then each reaped;
+    an interrupt meanwhile is raised once all are done."""
+    for call in calls:
+        call.kill()
+    pending = None
+    for call in calls:
+        try:
+            call.close()
+        except BaseException as exc:                      # noqa: BLE001 - finish cleaning, then raise it
+            pending = pending or exc
+    if pending is not None:
+        raise pending

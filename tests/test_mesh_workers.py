@@ -363,6 +363,28 @@ def test_jobs_submitted_after_the_start_give_the_same_results():
         assert wait_gone(pids, 5.0) == []
 
 
+def test_a_job_submitted_after_the_workers_were_told_no_job_follows_is_refused():
+    with IntersectionPool((circle(10.0, 2000), 12.0, 5.0, 1e-3), workers=1) as pool:
+        pool.submit(0.0, circle(10.05, 2000), circle(9.0, 500))
+        pool.start()                                        # every job known: the feed is ended
+        with pytest.raises(RuntimeError, match="no job follows"):
+            pool.submit(0.1, circle(10.05, 2000), circle(9.0, 500))
+        assert len(pool.results()) == 1
+
+
+def test_a_child_call_takes_shared_leading_arguments_pickled_once():
+    import pickle
+
+    from hdgear.child import ChildCall, close_all
+    shared = pickle.dumps((3, 9))
+    calls = [ChildCall("builtins:max", k, shared=shared) for k in (5, 12)]
+    try:
+        assert [c.result() for c in calls] == [9, 12]
+    finally:
+        close_all(calls)
+    assert all(c.proc is None for c in calls)
+
+
 def test_closing_a_pool_still_waiting_for_jobs_ends_its_workers():
     pool = IntersectionPool((circle(10.0, 2000), 12.0, 5.0, 1e-3), workers=2)
     pool.start(expected=5)
@@ -421,8 +443,9 @@ def test_an_interrupt_while_waiting_on_the_inbox_is_always_a_keyboard_interrupt(
                     time.sleep(0.00005)
             t = threading.Thread(target=feed, daemon=True)
             t.start()
-            signal.setitimer(signal.ITIMER_REAL, 0.0005 + (i % 50) * 0.00003)
             try:
+                # armed inside the try: on a loaded machine the timer can fire before the next statement
+                signal.setitimer(signal.ITIMER_REAL, 0.0005 + (i % 50) * 0.00003)
                 while True:
                     try:
                         inbox.get(timeout=0.01)

@@ -67,9 +67,14 @@ def write_deformed_files(solution, meshes: dict[str, tuple[np.ndarray, np.ndarra
         raise KernelError(f"the deformed flexspline at θ = {theta:g} rad is not a valid solid ({check}); "
                           "report the design")
     files = {}
-    stl, _ = drop_collapsed(trimesh.exchange.stl.export_stl(body.mesh))
-    files["flexspline_deformed.stl"] = atomic_write(out_dir / "flexspline_deformed.stl",
-                                                    lambda tmp: tmp.write_bytes(stl))
+    stl, dropped = drop_collapsed(trimesh.exchange.stl.export_stl(body.mesh))
+
+    def write_stl(tmp: Path) -> None:
+        tmp.write_bytes(stl)
+        if dropped:                        # float32 collapsed some triangles: the file must still be closed
+            from .formats import read_stl
+            read_stl(tmp, "flexspline_deformed")
+    files["flexspline_deformed.stl"] = atomic_write(out_dir / "flexspline_deformed.stl", write_stl)
     parts = {}
     where = {}
     for name, (Vp, Fp) in meshes.items():

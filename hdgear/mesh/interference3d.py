@@ -619,7 +619,16 @@ class IntersectionPool:
 
     def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False,
                teeth: int = 0) -> None:
-        """Add a job; after :meth:`start` it goes to its worker at once."""
+        """Add a job; after :meth:`start` with ``expected`` it goes to its worker at once.
+
+        Raises
+        ------
+        RuntimeError
+            The workers were started with every job already (plain :meth:`start`), or :meth:`results` has
+            been called: this job would never reach a worker.
+        """
+        if self._procs and not self._feeds:
+            raise RuntimeError("IntersectionPool.submit after the workers were told that no job follows")
         job = (float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric), int(teeth))
         index = len(self._jobs)
         self._jobs.append(job)
@@ -652,7 +661,9 @@ class IntersectionPool:
         n = min(self.workers, total)
         self._inbox = Inbox()
         self._share = [[] for _ in range(n)]
-        self._feeds = [queue.Queue() for _ in range(n)]
+        # SimpleQueue: its put takes no Python-level lock, which a Ctrl-C in submit() could leave held (and
+        # close()'s own put would then wait on forever)
+        self._feeds = [queue.SimpleQueue() for _ in range(n)]
         self._started_at = time.monotonic()
         for k in range(n):
             self._feeds[k].put(pickle.dumps(self.ring_args, protocol=pickle.HIGHEST_PROTOCOL))
@@ -666,12 +677,12 @@ class IntersectionPool:
                                                 stdout=subprocess.PIPE, stderr=err, bufsize=0, close_fds=True))
             proc = self._procs[-1]
             f = threading.Thread(target=feed, args=(proc, self._feeds[k]), name=f"hdgear-3d-feed-{k}", daemon=True)
+            f.start()                         # recorded once started: close() joins only started threads
             self._feeders.append(f)
-            f.start()
             t = threading.Thread(target=pump, args=(proc, None, functools.partial(_deliver, self._inbox, k)),
                                  name=f"hdgear-3d-worker-{k}", daemon=True)
-            self._threads.append(t)
             t.start()
+            self._threads.append(t)
         if expected is None:
             self._end_feeds()
 
@@ -737,13 +748,14 @@ class IntersectionPool:
                 since[k], current[k] = next_job(k, arrived)
                 if progress is not None:
                     progress("3D intersections", done, total)
-            else:                                          # ("error", index or None, exception or text)
+            else:               # ("error", index, exception or text); index None: the ring, −1: reading a job
                 _, index, payload = msg
-                if isinstance(payload, KernelError) and index is not None:
+                if isinstance(payload, KernelError) and index is not None and index >= 0:
                     raise KernelError(f"{payload} (at θ = {self._deg(index)})") from payload
                 if isinstance(payload, BaseException):
                     raise payload
-                where = "building the ring" if index is None else f"at θ = {self._deg(index)}"
+                where = ("building the ring" if index is None else "reading its next job" if index < 0
+                         else f"at θ = {self._deg(index)}")
                 raise KernelError(f"manifold3d: 3D check worker {k} failed {where}: {payload}")
 
         wait = 0.0
@@ -803,13 +815,16 @@ class IntersectionPool:
         feeders, self._feeders = self._feeders, []
         errs, self._errs = self._errs, []
         pending = None
-        self._end_feeds()                                  # a feeder waiting for a job ends
         for proc in procs:                                 # first every kill: it does not block
             try:
                 if proc.poll() is None:
                     proc.kill()
             except OSError:
                 pass
+        try:
+            self._end_feeds()                              # a feeder waiting for a job ends
+        except BaseException as exc:                       # a second Ctrl-C: finish cleaning, then raise it
+            pending = exc
         pad = lambda ts: ts + [None] * (len(procs) - len(ts))   # noqa: E731 - a start cut short
         for proc, thread, feeder in zip(procs, pad(threads), pad(feeders)):
             try:

@@ -93,8 +93,8 @@ class PartsCheckJob:
     process) writes its other files meanwhile.
 
     With ``children`` ≥ 1 the angles are split into that many runs of consecutive angles (at most one
-    per angle), each checked in a child process (:class:`hdgear.child.ChildCall`: killed with its
-    parent, or by :meth:`close`); the runs are joined in order, so the result is the one a single
+    per angle), each checked in a child process (:class:`hdgear.child.ChildCall`: on Linux killed with
+    its parent, everywhere by :meth:`close`); the runs are joined in order, so the result is the one a single
     process gives, piece for piece. With 0 nothing starts and :meth:`result` checks every angle here.
     """
 
@@ -104,10 +104,13 @@ class PartsCheckJob:
         self.runs = [[int(i) for i in r] for r in runs]
         self.calls = []
         if children >= 1:
+            import pickle
+
             from ..child import ChildCall
+            shared = pickle.dumps(self.args, protocol=pickle.HIGHEST_PROTOCOL)    # one copy for every child
             try:
                 for run in self.runs:
-                    self.calls.append(ChildCall("hdgear.mesh.parts_check:check_angles", *self.args, run))
+                    self.calls.append(ChildCall("hdgear.mesh.parts_check:check_angles", run, shared=shared))
             except BaseException:
                 self.close()
                 raise
@@ -125,9 +128,10 @@ class PartsCheckJob:
         return PartsCheck(thetas, deepest, float(d.check.interference_tol), 2.0 * float(d.export.stl_linear), pieces)
 
     def close(self) -> None:
+        """Kill every child still running (all of them first), then reap them."""
+        from ..child import close_all
         calls, self.calls = self.calls, []
-        for call in calls:
-            call.close()
+        close_all(calls)
 
 
 def check_angles(solution, meshes: dict, placements: dict, angles: int, indices) -> tuple[list, list, list]:

@@ -12,7 +12,9 @@ itself (float64) is closed.
 
 :func:`drop_collapsed` removes a triangle whose corners are not three distinct
 float32 points. That is an edge collapse at the file's own precision: the surface
-loses no area and the triangles left are closed again. Files in which nothing
+loses no area, and on seed 5086 the triangles left are closed again. An edge collapse
+need not always leave a closed mesh, so a caller re-reads a file that lost triangles
+(:func:`hdgear.mesh.formats.read_stl` refuses an open one). Files in which nothing
 collapses come back byte for byte as they were.
 """
 

@@ -9,7 +9,8 @@ the stdout it was given one frame per event, each an 8-byte little-endian length
 
 * ``("ready", seconds)`` once the ring is built;
 * ``("result", index, Intersection3D)`` per job, in the order received;
-* ``("error", index or None, exception or text)`` on a failure, after which it exits.
+* ``("error", index, exception or text)`` on a failure, after which it exits; index None while
+  building the ring, −1 while reading a job.
 
 Anything else the process prints goes to stderr, never into the frames. SIGINT is ignored (the
 parent handles Ctrl-C and kills its workers); the worker dies with its parent (see
@@ -37,6 +38,7 @@ def main(argv: list[str]) -> int:
         check = ManifoldCheck(*ring)
         send(("ready", time.perf_counter() - t))
         while True:
+            index = -1                                    # a failure to read the next job names no angle
             try:
                 index, job = pickle.load(inbox)
             except EOFError:                              # the parent has sent every job
