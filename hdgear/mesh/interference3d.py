@@ -634,9 +634,13 @@ class IntersectionPool:
         self._jobs.append(job)
         self._submitted.append(time.monotonic())
         if self._feeds:
-            k = index % len(self._feeds)
-            self._share[k].append(index)
-            self._feeds[k].put(pickle.dumps((index, job), protocol=pickle.HIGHEST_PROTOCOL))
+            self._hand_over(index)
+
+    def _hand_over(self, index: int) -> None:
+        """Job ``index`` to its worker (every n-th job to the same one): its share, and its feed."""
+        k = index % len(self._feeds)
+        self._share[k].append(index)
+        self._feeds[k].put(pickle.dumps((index, self._jobs[index]), protocol=pickle.HIGHEST_PROTOCOL))
 
     @property
     def pids(self) -> list[int]:
@@ -665,11 +669,11 @@ class IntersectionPool:
         # close()'s own put would then wait on forever)
         self._feeds = [queue.SimpleQueue() for _ in range(n)]
         self._started_at = time.monotonic()
-        for k in range(n):
-            self._feeds[k].put(pickle.dumps(self.ring_args, protocol=pickle.HIGHEST_PROTOCOL))
-        for index, job in enumerate(self._jobs):                 # the jobs submitted before the start
-            self._share[index % n].append(index)
-            self._feeds[index % n].put(pickle.dumps((index, job), protocol=pickle.HIGHEST_PROTOCOL))
+        ring = pickle.dumps(self.ring_args, protocol=pickle.HIGHEST_PROTOCOL)
+        for q in self._feeds:
+            q.put(ring)
+        for index in range(len(self._jobs)):                     # the jobs submitted before the start
+            self._hand_over(index)
         for k in range(n):
             err = tempfile.TemporaryFile(prefix="hdgear-3d-")   # nameless on Linux, removed on close
             self._errs.append(err)
