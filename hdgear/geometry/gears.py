@@ -101,14 +101,19 @@ def tooth_frames(kin: Kinematics, z_flex: int, theta: float | None):
 
 def neutral_offset(kin: Kinematics, theta: float, offset: float, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points and unit tangents of the deformed neutral curve offset by ``offset`` along its normal."""
-    rho, rho1 = kin.curve.radius(phi, order=1)
+    return _neutral_offset(kin, theta, offset, phi)[:2]
+
+
+def _neutral_offset(kin, theta, offset, phi):
+    """:func:`neutral_offset`'s points and tangents, and the neutral curve's radius ρ(φ) there."""
+    rho = kin.curve.radius(phi, order=0)[0]
     q, _ = kin.curve.log_slope(phi)
     mu = -np.arctan(q)
     ang = theta + phi
     P = rho[:, None] * np.stack([np.cos(ang), np.sin(ang)], -1)
     nrm = np.stack([np.cos(ang + mu), np.sin(ang + mu)], -1)
     tan = np.stack([-nrm[:, 1], nrm[:, 0]], -1)
-    return P + offset * nrm, tan
+    return P + offset * nrm, tan, rho
 
 
 def flexspline_outline(tooth: ToothForm, kin: Kinematics, z_flex: int, theta: float | None = None,
@@ -178,15 +183,14 @@ def deformed_root_land_points(kin, theta, offset, phi_a, phi_b, Ca, Cb, n, tange
     points : ndarray, shape (Z, n, 2); tangents : same shape (unit), or None.
     """
     phi_b = np.where(phi_b < phi_a, phi_b + 2.0 * np.pi, phi_b)
-    # neutral-curve angles whose offset points are nearest the two root corners
-    ends = []
-    for C, guess in ((Ca, phi_a), (Cb, phi_b)):
-        p = guess.copy()
-        for _ in range(6):
-            P, T = neutral_offset(kin, theta, offset, p)
-            rho = kin.curve.radius(p, order=0)[0]
-            p = p + np.einsum("ij,ij->i", C - P, T) / rho
-        ends.append(p)
+    # neutral-curve angles whose offset points are nearest the two root corners: six Newton steps for
+    # both corners of every land at once (the radius is the one the offset points were made with)
+    C = np.concatenate([Ca, Cb])
+    p = np.concatenate([phi_a, phi_b])
+    for _ in range(6):
+        P, T, rho = _neutral_offset(kin, theta, offset, p)
+        p = p + np.einsum("ij,ij->i", C - P, T) / rho
+    ends = np.split(p, 2)
     u = np.linspace(0.0, 1.0, n)
     span = ends[1] - ends[0]                                        # (Z,)
     phi = ends[0][:, None] + u[None, :] * span[:, None]             # (Z, n)
