@@ -56,13 +56,20 @@ raise SystemExit(importlib.import_module(sys.argv[2]).main(sys.argv[3:]))
 """
 
 
-def usable_cores() -> int:
+#: The most worker processes or threads one stage starts (the 3D check's workers, the parts check's
+#: children, the deformation field's threads): each holds its own meshes, so more cost memory for little
+MAX_WORKERS = 4
+
+
+def usable_cores(limit: int | None = None) -> int:
     """The cores this process may run on: its CPU affinity where the system reports one (a container or
-    ``taskset`` may allow fewer than the machine has), else ``os.cpu_count()``; at least 1."""
+    ``taskset`` may allow fewer than the machine has), else ``os.cpu_count()``; at least 1, and at most
+    ``limit`` (e.g. :data:`MAX_WORKERS`) when given."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        n = max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+        n = max(1, os.cpu_count() or 1)
+    return n if limit is None else max(1, min(int(limit), n))
 
 
 def child_command(module: str, *args) -> list[str]:

@@ -239,7 +239,7 @@ def test_the_field_on_threads_is_the_field(field, monkeypatch):
     P = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(0.0, field.coning.pivot, n)])
     whole = field._deform(P, 0.37, True)
     monkeypatch.setattr(D, "THREADED_POINTS", 1000)
-    monkeypatch.setattr("hdgear.child.usable_cores", lambda: 2)
+    monkeypatch.setattr("hdgear.child.os.sched_getaffinity", lambda pid: {0, 1}, raising=False)
     assert np.array_equal(field(P, 0.37), whole)
 
 
@@ -258,5 +258,5 @@ def test_a_cam_wave_generator_is_deformed_on_one_thread(monkeypatch):
     P = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(0.0, field.coning.pivot, n)])[np.argsort(a)]
     whole = field._deform(P, 0.21, True)
     monkeypatch.setattr(D, "THREADED_POINTS", 1000)
-    monkeypatch.setattr("hdgear.child.usable_cores", lambda: 4)
+    monkeypatch.setattr("hdgear.child.os.sched_getaffinity", lambda pid: {0, 1, 2, 3}, raising=False)
     assert np.array_equal(field(P, 0.21), whole)

@@ -506,6 +506,7 @@ def test_the_cores_counted_are_those_this_process_may_use(monkeypatch):
     assert child.usable_cores() == 1 and parts_check_children() == 1
     monkeypatch.delattr(child.os, "sched_getaffinity", raising=False)
     assert child.usable_cores() == 64 and parts_check_children() == 4
+    assert child.usable_cores(child.MAX_WORKERS) == 4 and child.usable_cores(0) == 1
 
 
 def test_a_check_on_one_allowed_core_starts_one_worker(monkeypatch, solution):
@@ -517,6 +518,6 @@ def test_a_check_on_one_allowed_core_starts_one_worker(monkeypatch, solution):
         start(self, *a, **k)
         seen["pids"] = list(self.pids)
     monkeypatch.setattr(IntersectionPool, "start", recording_start)
-    monkeypatch.setattr(child, "usable_cores", lambda: 1)
+    monkeypatch.setattr(child.os, "sched_getaffinity", lambda pid: {0}, raising=False)
     run_check(solution, angles=2, sections=False)
     assert len(seen["pids"]) == 1

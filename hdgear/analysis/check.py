@@ -374,9 +374,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         # One child per core (this process does the 2D work meanwhile), at least one: manifold3d's
         # calls cannot be interrupted, so they never run here unless workers=0 is asked for. The
         # pool only checks the bore's polygon; the ring is built in the workers.
-        from ..child import usable_cores
-        cores = usable_cores()
-        workers = max(1, min(4, cores)) if workers is None else workers
+        from ..child import MAX_WORKERS, usable_cores
+        workers = usable_cores(MAX_WORKERS) if workers is None else workers
         pool = IntersectionPool((asm.cs_outline, asm.r_ded + 2.0 * asm.cs.design.gear.module, width, tol),
                                 workers)
         times["3D set-up"] = time.perf_counter() - t

@@ -701,8 +701,8 @@ def parts_check_children() -> int:
     """Child processes for the parts' 3D check in a build: one per core, at most 4. On two cores the
     check's two halves share the cores with this process's deformed state, DXF and CSV at first, then
     have them to themselves."""
-    from ..child import usable_cores
-    return min(4, usable_cores())
+    from ..child import MAX_WORKERS, usable_cores
+    return usable_cores(MAX_WORKERS)
 
 
 def _deformed_files(solution, meshes: dict, out_dir: Path) -> dict[str, Path]:

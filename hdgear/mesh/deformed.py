@@ -238,8 +238,8 @@ class DeformationField:
         whatever the kinematics compute once and keep is computed before the others run.
         """
         P = np.asarray(points, float)
-        from ..child import usable_cores
-        workers = min(4, usable_cores())
+        from ..child import MAX_WORKERS, usable_cores
+        workers = usable_cores(MAX_WORKERS)
         pointwise = all(kin is None or kin.curve.pointwise for kin in self.kinematics)
         if workers < 2 or len(P) < THREADED_POINTS or not pointwise:
             return self._deform(P, theta, tilt)
