@@ -16,8 +16,9 @@ valid or not: a design that validation refuses is one of the cases.
 ``HDGEAR_SWEEP_LOG=FILE`` appends one JSON line per design (exit codes, times, teeth); ``python
 tests/test_sweep_builds.py FILE`` prints the summary table the README quotes. It runs in the slow tier:
 ``make test-sweep`` (two designs at a time, pytest-xdist). The whole sweep takes many hours on a 2-core
-machine: the designs take a median of about 2 minutes each one at a time (check, build, files read back,
-clearances), and the large cups up to 10; it is run in parts with ``-k`` on the seeds.
+machine: one at a time a design takes a median of about a minute and a half (a build of about 50 s, then
+its files read back and its clearances), and a large cup up to 15 minutes; it is run in parts with ``-k``
+on the seeds.
 """
 
 from __future__ import annotations
