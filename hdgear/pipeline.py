@@ -130,6 +130,7 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
         if cad_process:                     # the solids are made while this process checks and draws;
             from .cad.worker import CadJob  # the child imports OCP while this one solves the relief
             cad = stack.enter_context(CadJob(None, tmp))
+        _check_circular_spline(sol)
         _relief_before_solids(sol, progress)
         if cad_process:
             cad.send(sol, check_angles=_parts_angles(design, angles, with_3d))
@@ -141,6 +142,17 @@ def _parts_angles(design: Design, angles, with_3d) -> int | None:
     if not with_3d:
         return None
     return int(design.check.angles if angles is None else angles)
+
+
+def _check_circular_spline(sol) -> None:
+    """The circular spline's bore, at the check's sag, must be a simple polygon: checked before the coning
+    relief, in the order ``hdgear check`` meets it, so that both refuse a design with the same code (a
+    relief measured against a bore that crosses itself fails in its own way, exit 2, where the check
+    says exit 3)."""
+    from .analysis.assembly import Assembly
+    from .analysis.check import SAG_PER_TOLERANCE
+    from .analysis.interference2d import circular_spline_ring
+    circular_spline_ring(Assembly(sol, sag=float(sol.design.check.interference_tol) / SAG_PER_TOLERANCE))
 
 
 def _relief_before_solids(sol, progress: Progress) -> None:

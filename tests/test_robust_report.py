@@ -179,3 +179,25 @@ def test_random_designs_report(seed):
 @pytest.mark.parametrize("seed", range(200, 320))
 def test_random_designs_report_sweep(seed):
     _every_quantity(seed, figures=seed % 10 == 0)
+
+
+def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_build(tmp_path):
+    """Sweep seed 5251 (m = 1.2022, 80/84 teeth, w0* = 2.242): the conjugate flank's envelope branches 3 and 1
+    cross, so the circular spline's bore is no simple polygon. ``check`` refuses it with exit 3, and so must
+    ``build``, although it solves the coning relief first (that relief, measured against the crossing bore,
+    refused the design with exit 2, a disagreement the sweep found); the build writes nothing."""
+    import subprocess
+    import sys
+
+    from random_designs import random_design_file
+    path = tmp_path / "design.toml"
+    random_design_file(random.Random(5251), path)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "hdgear", *a], capture_output=True, text=True,  # noqa: E731
+                                    cwd=tmp_path, timeout=300)
+    chk = run("check", str(path), "--angles", "2")
+    build = run("build", str(path), "-o", str(tmp_path / "out"), "-q", "--angles", "2")
+    assert chk.returncode == 3, chk.stderr[-500:]
+    assert build.returncode == 3, build.stderr[-500:]
+    for r in (chk, build):
+        assert "the circular spline's outline is not a simple polygon" in r.stderr
+    assert not (tmp_path / "out").exists()

@@ -60,19 +60,32 @@ class Overlap:
                 "tooth": self.tooth, "space": self.space, "at_mm": list(self.where)}
 
 
+def circular_spline_ring(assembly: Assembly) -> tuple[shapely.Polygon, float]:
+    """The circular spline of ``assembly`` as a ring polygon (a circle of radius r_out = its root radius
+    plus two modules, its toothed bore the hole) and r_out.
+
+    Raises SolverError when the bore is not a simple polygon: a conjugate flank whose envelope branches
+    cross each other (sweep seed 5251, w0* = 2.24 on a 80/84-tooth cup) has no circular spline to
+    check or to build. The build calls this right after the solve, before the coning relief, so that
+    it refuses such a design as ``hdgear check`` does, with the same exit code.
+    """
+    r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
+    ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+    outer = r_out * np.stack([np.cos(ang), np.sin(ang)], -1)
+    ring = shapely.Polygon(outer, [assembly.cs_outline[::-1]])
+    if not ring.is_valid:
+        raise SolverError(f"the circular spline's outline is not a simple polygon: "
+                          f"{shapely.is_valid_reason(ring)}")
+    return ring, r_out
+
+
 class Overlap2D:
     """Polygon overlap of an :class:`Assembly` at any angle."""
 
     def __init__(self, assembly: Assembly, tolerance: float):
         self.asm = assembly
         self.tolerance = float(tolerance)
-        r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
-        ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
-        outer = r_out * np.stack([np.cos(ang), np.sin(ang)], -1)
-        ring = shapely.Polygon(outer, [assembly.cs_outline[::-1]])
-        if not ring.is_valid:
-            raise SolverError(f"the circular spline's outline is not a simple polygon: "
-                              f"{shapely.is_valid_reason(ring)}")
+        ring, r_out = circular_spline_ring(assembly)
         shapely.prepare(ring)
         self.ring = ring
         self.r_out = r_out
