@@ -200,4 +200,5 @@ def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_bui
     assert build.returncode == 3, build.stderr[-500:]
     for r in (chk, build):
         assert "the circular spline's outline is not a simple polygon" in r.stderr
+        assert "change wave.w0_coef (now 2.242)" in r.stderr            # what to change, and its value
     assert not (tmp_path / "out").exists()

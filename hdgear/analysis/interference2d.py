@@ -17,6 +17,8 @@ compare like with like.
 
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +27,7 @@ import shapely
 from ..errors import SolverError
 from .assembly import Assembly, AssembledState
 
-__all__ = ["Overlap", "Overlap2D"]
+__all__ = ["Overlap", "Overlap2D", "circular_spline_ring"]
 
 
 @dataclass(frozen=True)
@@ -74,8 +76,17 @@ def circular_spline_ring(assembly: Assembly) -> tuple[shapely.Polygon, float]:
     outer = r_out * np.stack([np.cos(ang), np.sin(ang)], -1)
     ring = shapely.Polygon(outer, [assembly.cs_outline[::-1]])
     if not ring.is_valid:
-        raise SolverError(f"the circular spline's outline is not a simple polygon: "
-                          f"{shapely.is_valid_reason(ring)}")
+        reason = shapely.is_valid_reason(ring)
+        hint = ""
+        at = re.search(r"\[(\S+) (\S+)\]", reason)             # GEOS: "Self-intersection[x y]"
+        if at:
+            hint += f" (r = {math.hypot(float(at.group(1)), float(at.group(2))):.4f} mm)"
+        d = assembly.cs.design
+        tooth = getattr(assembly.cs, "tooth", None)
+        hint += (f": its flank crosses itself or the next tooth's there, so this design has no circular spline; "
+                 f"change wave.w0_coef (now {d.wave.w0_coef:g})"
+                 + (f" or {tooth.shape_hint}" if getattr(tooth, "shape_hint", None) else ""))
+        raise SolverError(f"the circular spline's outline is not a simple polygon: {reason}{hint}")
     return ring, r_out
 
 
