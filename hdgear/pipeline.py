@@ -150,9 +150,9 @@ def _check_circular_spline(sol) -> None:
     relief measured against a bore that crosses itself fails in its own way, exit 2, where the check
     says exit 3)."""
     from .analysis.assembly import Assembly
-    from .analysis.check import SAG_PER_TOLERANCE
+    from .analysis.check import check_sag
     from .analysis.interference2d import circular_spline_ring
-    circular_spline_ring(Assembly(sol, sag=float(sol.design.check.interference_tol) / SAG_PER_TOLERANCE))
+    circular_spline_ring(Assembly(sol, sag=check_sag(sol.design)))
 
 
 def _relief_before_solids(sol, progress: Progress) -> None:

@@ -353,7 +353,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
     if n < 1:
         raise DesignError("check.angles", n, "at least one wave-generator angle must be checked")
     tol = float(design.check.interference_tol)
-    sag = tol / SAG_PER_TOLERANCE if sag is None else float(sag)
+    sag = check_sag(design) if sag is None else float(sag)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
     asm = Assembly(solution, against, sag=sag, tooth_polygon=tooth_polygon, tip_span=tip_span)
@@ -447,6 +447,12 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
 
 #: The polygons' chord sag is the interference tolerance divided by this.
 SAG_PER_TOLERANCE = 20.0
+
+
+def check_sag(design) -> float:
+    """The check's default chord sag for ``design``, mm: ``check.interference_tol`` / SAG_PER_TOLERANCE (the
+    relief and the build's early look at the circular spline use the same polygons)."""
+    return float(design.check.interference_tol) / SAG_PER_TOLERANCE
 
 
 def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):

@@ -134,12 +134,12 @@ class Relief:
     """
 
     def __init__(self, solution: Solution, zs=None, angles: int = RELIEF_ANGLES, sag: float | None = None):
-        from .check import SAG_PER_TOLERANCE        # local: check imports this module
+        from .check import check_sag                # local: check imports this module
         d = solution.design
         self.solution = solution
         self.coning = Coning.of(d)
         self.angles = int(angles)
-        self.sag = float(d.check.interference_tol) / SAG_PER_TOLERANCE if sag is None else float(sag)
+        self.sag = check_sag(d) if sag is None else float(sag)
         self.clearance = float(d.relief_clearance)
         self.zs = np.asarray(self.coning.sections(d.flexspline.relief_sections, "flexspline.relief_sections") if zs is None else zs, float)
         self.mesh_gap = float(d.check.mesh_gap)
