@@ -5,7 +5,8 @@
 | 0         | success; for ``check`` and ``build``: no tooth interferes        |
 | 1         | interference found (``build`` still writes its files and report) |
 | 2         | invalid design file or command-line usage                        |
-| 3         | a numerical solve did not converge or failed its residual check  |
+| 3         | a solve did not converge or failed its residual check, or its    |
+|           | result is no part (a bore or an outline that crosses itself)     |
 | 4         | a CAD-kernel or mesh operation failed                            |
 | 5         | output could not be written                                      |
 | 6         | internal error: a bug in hdgear (run with ``-v`` and report it)  |
@@ -41,7 +42,8 @@ EXIT_CODES: dict[int, str] = {
     EXIT_OK: "success (for check and build: no tooth interferes)",
     EXIT_INTERFERENCE: "interference found (build still writes its files and report)",
     EXIT_USAGE: "invalid design file or command-line usage",
-    3: "a numerical solve did not converge or failed its residual check",
+    3: "a numerical solve did not converge or failed its residual check, or its result is no part "
+       "(a circular-spline bore or deformed outline that crosses itself)",
     4: "a CAD-kernel or mesh operation failed",
     EXIT_OUTPUT: "output could not be written",
     EXIT_INTERNAL: "internal error: a bug in hdgear (run with -v and report it)",
@@ -82,7 +84,8 @@ class DesignError(HdgearError, ValueError):
 
 
 class SolverError(HdgearError, RuntimeError):
-    """A root finder or integration that did not converge or failed its residual check."""
+    """A root finder or integration that did not converge or failed its residual check, or a result that
+    is no part (a circular-spline bore or a deformed outline that crosses itself)."""
 
     exit_code = 3
 

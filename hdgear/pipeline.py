@@ -146,13 +146,10 @@ def _parts_angles(design: Design, angles, with_3d) -> int | None:
 
 def _check_circular_spline(sol) -> None:
     """The circular spline's bore, at the check's sag, must be a simple polygon: checked before the coning
-    relief, in the order ``hdgear check`` meets it, so that both refuse a design with the same code (a
-    relief measured against a bore that crosses itself fails in its own way, exit 2, where the check
-    says exit 3)."""
-    from .analysis.assembly import Assembly
-    from .analysis.check import check_sag
-    from .analysis.interference2d import circular_spline_ring
-    circular_spline_ring(Assembly(sol, sag=check_sag(sol.design)))
+    relief and before the solids process is sent the solution, in the order ``hdgear check`` meets it,
+    so that both refuse a design with the same code (exit 3)."""
+    from .analysis.interference2d import check_circular_spline
+    check_circular_spline(sol)
 
 
 def _relief_before_solids(sol, progress: Progress) -> None:

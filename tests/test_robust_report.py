@@ -16,6 +16,7 @@ import io
 import json
 import math
 import random
+import re
 
 import numpy as np
 import pytest
@@ -200,5 +201,56 @@ def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_bui
     assert build.returncode == 3, build.stderr[-500:]
     for r in (chk, build):
         assert "the circular spline's outline is not a simple polygon" in r.stderr
+        assert re.search(r"\(r = 50\.7\d* mm\): its flank crosses itself", r.stderr), r.stderr[-500:]  # where
         assert "change wave.w0_coef (now 2.242)" in r.stderr            # what to change, and its value
     assert not (tmp_path / "out").exists()
+
+
+def _seed_5251():
+    from random_designs import random_design
+    from hdgear.solution import solve
+    return solve(random_design(random.Random(5251)))
+
+
+def test_every_stage_that_builds_on_a_crossing_bore_refuses_it_with_exit_3():
+    """Seed 5251's bore crosses itself: the coning relief (used by the build, the check's sections and
+    the solids) and a study's solids refuse it as the check does, exit 3, not in a way of their own."""
+    from hdgear.analysis.relief import relief_of
+    from hdgear.errors import SolverError
+    from hdgear.study import evaluate as ev
+    with pytest.raises(SolverError, match="not a simple polygon"):
+        relief_of(_seed_5251())
+    sol = _seed_5251()
+    row = ev.evaluate({"key": "k", "index": 0, "design": sol.design.to_toml(), "metrics": [],
+                       "check_3d": False, "solids": True})
+    assert row["exit_code"] == 3 and "not a simple polygon" in row["reason"], row
+
+
+def test_the_builds_early_look_at_the_bore_uses_the_checks_polygons(monkeypatch):
+    """The build's early look at the circular spline must see the check's polygons (its sag follows
+    check.interference_tol), or the two could refuse a design differently."""
+    from hdgear import pipeline
+    from hdgear.analysis import interference2d
+    from hdgear.analysis.check import check_sag
+    from hdgear.design import default_design
+    from hdgear.solution import solve
+    seen = []
+    real = interference2d.circular_spline_ring
+    monkeypatch.setattr(interference2d, "circular_spline_ring", lambda asm: seen.append(asm.sag) or real(asm))
+    sol = solve(default_design().with_changes(check={"interference_tol": 0.0025}))
+    pipeline._check_circular_spline(sol)
+    pipeline._check_circular_spline(sol)                    # once per solution
+    assert seen == [check_sag(sol.design)] and seen[0] == pytest.approx(0.0025 / 20.0)
+
+
+def test_with_another_circular_spline_the_hint_names_its_design():
+    """``check --against``: the crossing bore is the other design's, so the hint names that design."""
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.interference2d import circular_spline_ring
+    from hdgear.errors import SolverError
+    from hdgear.solution import solve
+    cs = _seed_5251()
+    fs = solve(cs.design.with_changes(name="mine", wave={"w0_coef": 2.0}))
+    with pytest.raises(SolverError, match=rf"change wave.w0_coef of the circular spline's design '{cs.design.name}' "
+                                          r"\(now 2.242\)"):
+        circular_spline_ring(Assembly(fs, cs, sag=1e-3 / 20.0))

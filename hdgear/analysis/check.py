@@ -376,7 +376,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         # pool only checks the bore's polygon; the ring is built in the workers.
         from ..child import MAX_WORKERS, usable_cores
         workers = usable_cores(MAX_WORKERS) if workers is None else workers
-        pool = IntersectionPool((asm.cs_outline, asm.r_ded + 2.0 * asm.cs.design.gear.module, width, tol),
+        pool = IntersectionPool((asm.cs_outline, overlap2d.r_out, width, tol),     # the 2D check's ring
                                 workers)
         times["3D set-up"] = time.perf_counter() - t
     results: list[AngleResult] = []

@@ -27,7 +27,7 @@ import shapely
 from ..errors import SolverError
 from .assembly import Assembly, AssembledState
 
-__all__ = ["Overlap", "Overlap2D", "circular_spline_ring"]
+__all__ = ["Overlap", "Overlap2D", "check_circular_spline", "circular_spline_ring"]
 
 
 @dataclass(frozen=True)
@@ -83,11 +83,27 @@ def circular_spline_ring(assembly: Assembly) -> tuple[shapely.Polygon, float]:
             hint += f" (r = {math.hypot(float(at.group(1)), float(at.group(2))):.4f} mm)"
         d = assembly.cs.design
         tooth = getattr(assembly.cs, "tooth", None)
-        hint += (f": its flank crosses itself or the next tooth's there, so this design has no circular spline; "
-                 f"change wave.w0_coef (now {d.wave.w0_coef:g})"
+        # with --against the circular spline is the other design's: the hint names the file to change
+        of = "" if assembly.cs is assembly.fs else f" of the circular spline's design {d.name!r}"
+        if "self-intersection" in reason.lower():         # GEOS: "Self-intersection", "Ring Self-intersection"
+            hint += ": its flank crosses itself or the next tooth's there, so this design has no circular spline"
+        hint += (f"; change wave.w0_coef{of} (now {d.wave.w0_coef:g})"
                  + (f" or {tooth.shape_hint}" if getattr(tooth, "shape_hint", None) else ""))
         raise SolverError(f"the circular spline's outline is not a simple polygon: {reason}{hint}")
     return ring, r_out
+
+
+def check_circular_spline(solution) -> None:
+    """The design's circular spline, at the check's sag, is a simple polygon (:func:`circular_spline_ring`),
+    or SolverError (exit 3). Checked once per solution; every stage that builds on the bore before the
+    check's own look at it calls this first (the build right after the solve, the coning relief, a
+    study's solids), so that each refuses a design that ``hdgear check`` refuses, with its exit code."""
+    from .check import check_sag                   # local: check imports this module
+
+    def look() -> bool:
+        circular_spline_ring(Assembly(solution, sag=check_sag(solution.design)))
+        return True
+    solution.shared("circular spline is simple", look)
 
 
 class Overlap2D:

@@ -427,6 +427,10 @@ def relief_of(solution: Solution) -> Relief | None:
     d = solution.design
     if d.flexspline.type != "cup" or d.coning != "relief":
         return None
+    # a bore that crosses itself is no circular spline to relieve against: refused here, exit 3, as the
+    # check refuses it (measured against such a bore the relief would fail in its own way)
+    from .interference2d import check_circular_spline
+    check_circular_spline(solution)
     return solution.shared("relief", lambda: Relief(solution))
 
 

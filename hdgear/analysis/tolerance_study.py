@@ -36,6 +36,7 @@ import shapely
 from ..solution import Solution
 from .assembly import Assembly, mesh_period
 from .interference2d import Overlap2D
+from .check import check_sag
 
 __all__ = ["Margin", "ToleranceStudy", "tolerance_margins", "RESOLUTION", "SEARCH_LIMIT_M"]
 
@@ -108,7 +109,7 @@ class _Probe:
         self.solution = solution
         self.design = solution.design
         self.tol = float(self.design.check.interference_tol)
-        self.sag = self.tol / 20.0
+        self.sag = check_sag(self.design)
         self.nominal = Assembly(solution, sag=self.sag)
         self.overlap = Overlap2D(self.nominal, self.tol)
         self.thetas = np.arange(angles) * mesh_period(self.nominal.z_circ) / angles

@@ -11,7 +11,8 @@ DESCRIPTION = (
     "interference in 2D and 3D, build the flexspline, circular spline and wave generator, "
     "export STEP, STL, DXF and profile CSV, draw the figures and write report.json/report.md "
     "and a resolved copy of the design. The folder is replaced only when the build is complete. "
-    "Exit code 1 when a tooth interferes (the files and report are still written).")
+    "Exit code 1 when a tooth interferes (the files and report are still written); the other codes "
+    "are listed below.")
 
 
 def add_arguments(p) -> None:

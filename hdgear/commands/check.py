@@ -11,7 +11,7 @@ DESCRIPTION = (
     "period and check every tooth: signed clearance on both flanks, circumferential backlash, teeth in "
     "mesh, and interference by exact polygon overlap (2D) and by manifold3d solids (3D). Exit code 0 "
     "when no tooth interferes and every limit given holds, 1 when a tooth interferes or a limit fails "
-    "(the reason is printed), 2 for an invalid design or usage.")
+    "(the reason is printed); the other codes are listed below.")
 
 
 def add_arguments(p) -> None:

@@ -23,7 +23,7 @@ from matplotlib import rc_context
 from matplotlib.figure import Figure
 
 from ..analysis.assembly import Assembly
-from ..analysis.check import CheckResult
+from ..analysis.check import CheckResult, check_sag
 from ..analysis.clearance import ClearanceEngine
 from ..analysis.trajectory import motion_trajectory
 from ..fileio import atomic_write
@@ -73,7 +73,7 @@ def write_figures(solution: Solution, result: CheckResult, out_dir: Path,
         # the check's own assembly and its clearance at θ = 0 (angle 0 is always checked)
         asm, state, clearance = result.assembly, result.state_at_zero, result.at_zero
     else:
-        asm = Assembly(solution)
+        asm = Assembly(solution, sag=check_sag(solution.design))       # the check's polygons
         state = asm.state(0.0)
         clearance = ClearanceEngine(asm, result.mesh_gap).evaluate(state)
     drawers = {

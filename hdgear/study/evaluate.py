@@ -144,7 +144,9 @@ def evaluate(task: dict) -> dict:
                 if m in row:
                     row[m] = v
         if task.get("solids"):
+            from ..analysis.interference2d import check_circular_spline
             from ..cad.parts import build_parts
+            check_circular_spline(sol)          # a bore that crosses itself: exit 3, as build and check say
             t = time.perf_counter()
             parts = build_parts(sol)
             row["solids_s"] = time.perf_counter() - t
