@@ -15,7 +15,8 @@ valid or not: a design that validation refuses is one of the cases.
 
 ``HDGEAR_SWEEP_LOG=FILE`` appends one JSON line per design (exit codes, times, teeth); ``python
 tests/test_sweep_builds.py FILE`` prints the summary table the README quotes. It runs in the slow tier:
-``make test-sweep`` (two designs at a time, pytest-xdist). The whole sweep takes many hours on a 2-core
+``make test-sweep`` (two designs at a time, pytest-xdist). A design's output folder is removed once
+it has passed (the folders of a whole sweep would take tens of gigabytes); a failing design's is kept. The whole sweep takes many hours on a 2-core
 machine: one at a time a design takes a median of about a minute and a half (a build of about 50 s, then
 its files read back and its clearances), and a large cup up to 15 minutes; it is run in parts with ``-k``
 on the seeds.
@@ -26,6 +27,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import shutil
 import subprocess
 import sys
 import time
@@ -94,6 +96,8 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
 
     build, row["build_s"] = _run(row, "build", path, "-o", out, "-q", "--angles", ANGLES, cwd=tmp_path)
     row["build"] = build.returncode
+    if build.returncode != chk.returncode:
+        row["reason"] = build.stderr.strip().splitlines()[-1][:300] if build.stderr.strip() else ""
     try:
         assert build.returncode == chk.returncode, build.stderr[-2000:]
         assert "Traceback" not in build.stderr, build.stderr[-2000:]
@@ -115,14 +119,18 @@ def test_random_design_checks_builds_and_agrees(seed, tmp_path):
         row["ok"] = True
     finally:
         _log(row)
+    # passed: its folder goes (a large cup's is over a gigabyte, and pytest keeps every test's tmp_path
+    # until the session's end: a sweep in one session filled this machine's disk); a failure's stays
+    shutil.rmtree(out)
 
 
-def summary(path: str) -> str:
-    """The README's table from a ``HDGEAR_SWEEP_LOG`` file."""
+def summary(*paths: str) -> str:
+    """The README's table from ``HDGEAR_SWEEP_LOG`` files, read in order: each seed's last run counts."""
     rows = {}
-    for line in Path(path).read_text(encoding="utf-8").splitlines():
-        r = json.loads(line)
-        rows[r["seed"]] = r                    # a re-run of a seed replaces its row
+    for path in paths:
+        for line in Path(path).read_text(encoding="utf-8").splitlines():
+            r = json.loads(line)
+            rows[r["seed"]] = r                # a re-run of a seed replaces its row
     rows = list(rows.values())
     names = {0: "no interference", 1: "interference", 2: "refused: the design", 3: "refused: a solve"}
 
@@ -142,4 +150,4 @@ def summary(path: str) -> str:
 
 
 if __name__ == "__main__":
-    print(summary(sys.argv[1]))
+    print(summary(*sys.argv[1:]))
