@@ -45,9 +45,8 @@ from hdgear.solution import solve
 import hdgear
 sol = solve(default_design())
 t = time.perf_counter()
-r = run_check(sol, angles=int(sys.argv[1]))
-print(json.dumps({"check_s": time.perf_counter() - t, "interference": bool(r.interference),
-                  "file": hdgear.__file__}))
+run_check(sol, angles=int(sys.argv[1]))
+print(json.dumps({"check_s": time.perf_counter() - t, "file": hdgear.__file__}))
 """
 
 

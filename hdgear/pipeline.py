@@ -130,7 +130,10 @@ def _run_stages(design: Design, tmp: Path, angles, with_3d, progress: Progress,
         if cad_process:                     # the solids are made while this process checks and draws;
             from .cad.worker import CadJob  # the child imports OCP while this one solves the relief
             cad = stack.enter_context(CadJob(None, tmp))
-        _check_circular_spline(sol)
+        # the bore, in the order the check meets it: refused with its code (exit 3) before the relief
+        # and before the solids process is sent the solution
+        from .analysis.interference2d import check_circular_spline
+        check_circular_spline(sol)
         _relief_before_solids(sol, progress)
         if cad_process:
             cad.send(sol, check_angles=_parts_angles(design, angles, with_3d))
@@ -142,14 +145,6 @@ def _parts_angles(design: Design, angles, with_3d) -> int | None:
     if not with_3d:
         return None
     return int(design.check.angles if angles is None else angles)
-
-
-def _check_circular_spline(sol) -> None:
-    """The circular spline's bore, at the check's sag, must be a simple polygon: checked before the coning
-    relief and before the solids process is sent the solution, in the order ``hdgear check`` meets it,
-    so that both refuse a design with the same code (exit 3)."""
-    from .analysis.interference2d import check_circular_spline
-    check_circular_spline(sol)
 
 
 def _relief_before_solids(sol, progress: Progress) -> None:

@@ -208,8 +208,7 @@ def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_bui
 
 def _seed_5251():
     from random_designs import random_design
-    from hdgear.solution import solve
-    return solve(random_design(random.Random(5251)))
+    return random_design(random.Random(5251))
 
 
 def test_every_stage_that_builds_on_a_crossing_bore_refuses_it_with_exit_3():
@@ -217,19 +216,19 @@ def test_every_stage_that_builds_on_a_crossing_bore_refuses_it_with_exit_3():
     the solids) and a study's solids refuse it as the check does, exit 3, not in a way of their own."""
     from hdgear.analysis.relief import relief_of
     from hdgear.errors import SolverError
+    from hdgear.solution import solve
     from hdgear.study import evaluate as ev
     with pytest.raises(SolverError, match="not a simple polygon"):
-        relief_of(_seed_5251())
-    sol = _seed_5251()
-    row = ev.evaluate({"key": "k", "index": 0, "design": sol.design.to_toml(), "metrics": [],
+        relief_of(solve(_seed_5251()))
+    row = ev.evaluate({"key": "k", "index": 0, "design": _seed_5251().to_toml(), "metrics": [],
                        "check_3d": False, "solids": True})
     assert row["exit_code"] == 3 and "not a simple polygon" in row["reason"], row
 
 
-def test_the_builds_early_look_at_the_bore_uses_the_checks_polygons(monkeypatch):
-    """The build's early look at the circular spline must see the check's polygons (its sag follows
-    check.interference_tol), or the two could refuse a design differently."""
-    from hdgear import pipeline
+def test_the_early_look_at_the_bore_uses_the_checks_polygons(monkeypatch):
+    """The look at the circular spline that the build, the relief and a study's solids take before the
+    check must see the check's polygons (its sag follows check.interference_tol), or they could refuse
+    a design differently; it is taken once per solution."""
     from hdgear.analysis import interference2d
     from hdgear.analysis.check import check_sag
     from hdgear.design import default_design
@@ -238,8 +237,8 @@ def test_the_builds_early_look_at_the_bore_uses_the_checks_polygons(monkeypatch)
     real = interference2d.circular_spline_ring
     monkeypatch.setattr(interference2d, "circular_spline_ring", lambda asm: seen.append(asm.sag) or real(asm))
     sol = solve(default_design().with_changes(check={"interference_tol": 0.0025}))
-    pipeline._check_circular_spline(sol)
-    pipeline._check_circular_spline(sol)                    # once per solution
+    interference2d.check_circular_spline(sol)
+    interference2d.check_circular_spline(sol)               # once per solution
     assert seen == [check_sag(sol.design)] and seen[0] == pytest.approx(0.0025 / 20.0)
 
 
@@ -249,7 +248,7 @@ def test_with_another_circular_spline_the_hint_names_its_design():
     from hdgear.analysis.interference2d import circular_spline_ring
     from hdgear.errors import SolverError
     from hdgear.solution import solve
-    cs = _seed_5251()
+    cs = solve(_seed_5251())
     fs = solve(cs.design.with_changes(name="mine", wave={"w0_coef": 2.0}))
     with pytest.raises(SolverError, match=rf"change wave.w0_coef of the circular spline's design '{cs.design.name}' "
                                           r"\(now 2.242\)"):

@@ -16,10 +16,10 @@ valid or not: a design that validation refuses is one of the cases.
 ``HDGEAR_SWEEP_LOG=FILE`` appends one JSON line per design (exit codes, times, teeth); ``python
 tests/test_sweep_builds.py FILE`` prints the summary table the README quotes. It runs in the slow tier:
 ``make test-sweep`` (two designs at a time, pytest-xdist). A design's output folder is removed once
-it has passed (the folders of a whole sweep would take tens of gigabytes); a failing design's is kept. The whole sweep takes many hours on a 2-core
-machine: one at a time a design takes a median of about a minute and a half (a build of about 50 s, then
-its files read back and its clearances), and a large cup up to 15 minutes; it is run in parts with ``-k``
-on the seeds.
+it has passed (the folders of a whole sweep would take tens of gigabytes); a failing design's is kept.
+The whole sweep takes many hours on a 2-core machine: one at a time a design takes a median of about
+a minute and a half (a build of about 50 s, then its files read back and its clearances), and a large
+cup up to 15 minutes; it is run in parts with ``-k`` on the seeds.
 """
 
 from __future__ import annotations

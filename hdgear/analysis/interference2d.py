@@ -68,8 +68,8 @@ def circular_spline_ring(assembly: Assembly) -> tuple[shapely.Polygon, float]:
 
     Raises SolverError when the bore is not a simple polygon: a conjugate flank whose envelope branches
     cross each other (sweep seed 5251, w0* = 2.24 on a 80/84-tooth cup) has no circular spline to
-    check or to build. The build calls this right after the solve, before the coning relief, so that
-    it refuses such a design as ``hdgear check`` does, with the same exit code.
+    check or to build. The stages that meet the bore before the check does call it through
+    :func:`check_circular_spline`, so that each refuses such a design as ``hdgear check`` does.
     """
     r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
     ang = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
