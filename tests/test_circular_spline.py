@@ -208,3 +208,58 @@ def test_a_source_that_leads_at_one_radius_only_makes_no_piece():
     assert (np.linalg.norm(np.diff(P, axis=0), axis=1) > 0).all()
     from hdgear.analysis.assembly import Assembly
     assert len(Assembly(sol).cs_outline) < 200_000
+
+
+def _psi_max_brute(P: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Largest polar angle ψ = atan2(x, y) at which the polyline P crosses each circle, −inf where none
+    does: every segment that brackets a radius, interpolated linearly (written here, not the solver's)."""
+    r = np.hypot(P[:, 0], P[:, 1])
+    psi = np.arctan2(P[:, 0], P[:, 1])
+    out = np.full(radii.size, -np.inf)
+    for a, b, pa, pb in zip(r[:-1], r[1:], psi[:-1], psi[1:]):
+        lo, hi = min(a, b), max(a, b)
+        k = (radii >= lo) & (radii <= hi) & (hi > lo)
+        if k.any():
+            out[k] = np.maximum(out[k], pa + (radii[k] - a) / (b - a) * (pb - pa))
+    return out
+
+
+def test_a_cusp_next_to_b_closes_its_swallowtail():
+    """Sweep seed 5351 (w0* = 2.08): curve 3 has a cusp 5 µm of tooth arc from B, so through B the flank
+    ran out to the cusp, back to B and out again along curve 1, a loop 1.3 µm long and 50 nm wide; no
+    B-spline of 40 poles came within 0.5 µm of it and the build failed (exit 4) on a design that the
+    check accepts. The flank now leaves curve 3 where curve 1 crosses it, short of the cusp: every
+    piece runs outward, the flank is the largest ψ of both branches at each radius there (brute force
+    on dense samples), and the circular spline's profile fits."""
+    from hdgear.cad.profile import circular_spline_profile
+    from hdgear.design import default_design
+    from hdgear.geometry.circular_spline import FlankPiece
+    from hdgear.solution import solve as _solve
+    d = default_design().with_changes(
+        name="cusp", gear={"module": 1.3206, "z_flex": 158, "z_circ": 162},
+        tooth={"ha_coef": 0.803, "hf_coef": 0.894, "rho_a": 1.8757, "rho_f": 1.9706, "delta_deg": 6.11,
+               "k": 1.352}, flexspline={"d": 1.5851, "design_section": "open_end"}, wave={"w0_coef": 2.077})
+    sol = _solve(d)
+    f = sol.flank
+    l1 = sol.tooth.l1
+    p3, p1 = f.pieces[0], f.pieces[1]
+    assert (p3.curve, p1.curve) == (3, 1)
+    assert p3.t1 > l1 > p1.t0                       # the junction is a crossing on each side of B
+    for a, b in zip(f.pieces, f.pieces[1:]):
+        gap = np.linalg.norm(f.evaluate_piece(a, [a.t1])[0][0] - f.evaluate_piece(b, [b.t0])[0][0])
+        assert gap < 1e-10
+    for p in f.pieces:
+        X, _ = f.evaluate_piece(p, np.linspace(p.t0, p.t1, 20001))
+        assert (np.diff(np.hypot(X[:, 0], X[:, 1])) > -1e-12).all(), f"{p} turns back"
+    # both branches around B, densely, loop and all: the flank must be their outer boundary
+    near = [f.evaluate_piece(FlankPiece("envelope", 3, l1 + 0.02, l1), np.linspace(l1 + 0.02, l1, 40001))[0],
+            f.evaluate_piece(FlankPiece("envelope", 1, l1, l1 - 0.02), np.linspace(l1, l1 - 0.02, 40001))[0]]
+    r_b = float(np.hypot(*near[1][0]))
+    radii = np.linspace(r_b - 2 * UM, r_b + 4 * UM, 601)
+    outer = np.maximum(*(_psi_max_brute(P, radii) for P in near))
+    flank = np.concatenate([f.evaluate_piece(p, np.linspace(p.t0, p.t1, 40001))[0] for p in (p3, p1)])
+    assert np.abs(_psi_max_brute(flank, radii) - outer).max() * r_b < 1e-6       # 1 nm
+    # the loop was there: curve 3 reaches farther out than where the flank leaves it
+    assert np.hypot(*near[0].T).max() > np.hypot(*f.evaluate_piece(p3, [p3.t1])[0][0]) + 0.1 * UM
+    prof = circular_spline_profile(sol)
+    assert prof.report["max_deviation_um"] <= d.export.spline_tol * 1e3

@@ -277,6 +277,23 @@ def _psi_on_radii(P: np.ndarray, par: np.ndarray, radii: np.ndarray):
     return best, best_par
 
 
+def _first_crossing(Pa, ta, Pb, tb):
+    """Parameters where two short polylines cross (every pair of segments tried), the one nearest
+    the start of ``Pa``; None if they do not cross."""
+    p, r = Pa[:-1][:, None, :], np.diff(Pa, axis=0)[:, None, :]
+    q, s_ = Pb[:-1][None, :, :], np.diff(Pb, axis=0)[None, :, :]
+    cross = lambda u, v: u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # noqa: E731
+    den = cross(r, s_)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cross(q - p, s_) / den
+        v = cross(q - p, r) / den
+    ok = (den != 0) & (u >= 0.0) & (u <= 1.0) & (v >= 0.0) & (v <= 1.0)
+    if not ok.any():
+        return None
+    i, j = np.argwhere(ok)[0]
+    return (ta[i] + u[i, j] * (ta[i + 1] - ta[i]), tb[j] + v[i, j] * (tb[j + 1] - tb[j]))
+
+
 def _polyline_crossing(Pa, ta, Pb, tb, near_a, near_b):
     """Parameters where two polylines cross, nearest to (near_a, near_b); None if they do not."""
     ia = np.nonzero(np.abs(ta - near_a) <= 4.0 * np.abs(np.diff(ta)).max(initial=0) + 1e-12)[0]
@@ -547,11 +564,55 @@ class _Evaluator:
             pa = self.at(sa, [l1])[0]
             pb = self.at(sb, [l1])[0]
             if np.linalg.norm(pa - pb) < TOLERANCES.branch_intersection:
-                return l1, l1
+                closed = self.swallowtail(sa, ua, sb, ub, l1)
+                return (l1, l1) if closed is None else closed
         guess = _polyline_crossing(sa[0], sa[1], sb[0], sb[1], ua, ub)
         if guess is not None:
             ua, ub = guess
+        return self._crossing(sa, ua, sb, ub)
 
+    def swallowtail(self, sa, ua: float, sb, ub: float, s_join: float) -> tuple[float, float] | None:
+        """Where ``sa`` crosses ``sb`` short of a cusp next to the point s = ``s_join`` that both reach
+        (B, where curve 1 runs on into curve 3); None when neither branch has such a cusp.
+
+        Pieces run from the tip circle toward the root, so ``sa`` arrives at B with its radius rising and
+        ``sb`` leaves it rising: one smooth curve. An envelope branch with a cusp next to B (a point where
+        the envelope stops and turns back, the onset of undercut) arrives, or leaves, falling instead:
+        through B the flank would run out to the cusp, back to B and out again along the other branch,
+        a loop a few micrometres long and nanometres wide that lies inside the swept flexspline tooth
+        and that no B-spline can follow (seed 5351 of the sweep: 1.35 µm). The flank is then the branch
+        up to where it crosses the other one, short of the cusp: a corner of a few milliradians.
+        ``ua``, ``ub``: the pieces' parameters next to B (they say on which side of B each lies).
+        """
+        l2 = self.envelope.tooth.l2
+        side_a = 1.0 if ua >= s_join else -1.0
+        side_b = 1.0 if ub >= s_join else -1.0
+        step = 1e-6 * l2
+        r_join = float(np.hypot(*self.at(sa, [s_join])[0]))
+        a_turns = float(np.hypot(*self.at(sa, [s_join + side_a * step])[0])) > r_join
+        b_turns = float(np.hypot(*self.at(sb, [s_join + side_b * step])[0])) < r_join
+        if not (a_turns or b_turns):
+            return None
+        turned, side = (sa, side_a) if a_turns else (sb, side_b)
+        cusp = self.apex(turned, s_join, s_join + side * 0.05 * l2)    # its outermost point next to B
+        span = side * (cusp - s_join)
+        if span <= 0.0:
+            return None
+        beyond = np.linspace(cusp, cusp + side * 4.0 * span, 801)        # the turned branch past its cusp
+        near = lambda sd: np.linspace(s_join, s_join + sd * 4.0 * span, 801)  # noqa: E731
+        ta, tb = (beyond, near(side_b)) if a_turns else (near(side_a), beyond)
+        guess = _first_crossing(self.at(sa, ta), ta, self.at(sb, tb), tb)
+        if guess is None:
+            return None
+        try:
+            x = self._crossing(sa, guess[0], sb, guess[1])
+        except SolverError:
+            return None
+        u = x[0] if a_turns else x[1]
+        return x if side * (u - cusp) > 0.0 else None
+
+    def _crossing(self, sa, ua: float, sb, ub: float) -> tuple[float, float]:
+        """Newton's method on sa(ua) = sb(ub) from the guess, within both sources' limits."""
         (la, ha), (lb, hb) = self.limits(sa), self.limits(sb)
         x = np.array([min(max(ua, la), ha), min(max(ub, lb), hb)])
         h = np.array([_scale(sa), _scale(sb)]) * 1e-4
