@@ -86,3 +86,37 @@ def test_seed_5086s_circular_spline_stl_is_watertight(tmp_path):
     V, F = triangulation(part.shape)                                   # float64: closed, the same triangles
     # (float32 corners move the volume by ~1e-8 of it)
     assert mesh.volume == pytest.approx(trimesh.Trimesh(V, F, process=False).volume, rel=1e-7)
+
+
+def test_seed_5472s_circular_spline_triangulation_is_closed(tmp_path):
+    """Sweep seed 5472 (m = 0.47, 142/146, w0* = 2.24): the tip corner's path leads the flank for 0.26 nm,
+    and as an edge of the solid, under three times OCC's confusion tolerance, it left the faces beside it
+    meshed apart: 552 open edges in the float64 triangulation, which manifold3d refused (NotManifold) in
+    the parts' 3D check, so the build failed with exit 4 on a design the check accepts. The profile now
+    drops a piece under MIN_EDGE and joins its neighbours (reported); the triangulation is closed."""
+    pytest.importorskip("OCP")
+    import manifold3d as m3
+    sys.path.insert(0, str(Path(__file__).parent))
+    from random_designs import random_design_file
+    from hdgear.cad.export import mesh
+    from hdgear.cad.parts import circular_spline_solid
+    from hdgear.cad.profile import MIN_EDGE
+    from hdgear.cad.tessellate import triangulation
+    from hdgear.design import load_design
+    from hdgear.solution import solve
+    random_design_file(random.Random(5472), tmp_path / "d.toml")
+    sol = solve(load_design(tmp_path / "d.toml"))
+    tip = next(p for p in sol.flank.pieces if p.kind == "tip-path")
+    X, _ = sol.flank.evaluate_piece(tip, [tip.t0, tip.t1])
+    assert np.linalg.norm(X[1] - X[0]) < 1e-6                 # the design still has the sub-nm piece
+    part = circular_spline_solid(sol)
+    ex = sol.design.export
+    mesh(part, ex.stl_linear, ex.stl_angular_deg)
+    V, F = triangulation(part.shape)
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, count = np.unique(edges, axis=0, return_counts=True)
+    assert (count == 2).all(), f"{(count != 2).sum()} edges not shared by two triangles"
+    solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(V), np.ascontiguousarray(F, np.uint64)))
+    assert solid.status() == m3.Error.NoError
+    rows = part.profile.report["pieces_per_flank"]
+    assert [r["label"] for r in rows if "dropped" in r] == ["flank:tip-path"]

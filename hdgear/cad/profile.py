@@ -71,6 +71,10 @@ def _polar(r: float, a: float) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- circular spline
+#: mm: the shortest flank piece the circular spline's solid carries (10× OCC's confusion tolerance)
+MIN_EDGE = 1e-6
+
+
 def circular_spline_profile(solution, tol: float | None = None, degree: int = 3) -> Profile:
     """The circular spline's toothed bore, every flank piece fitted within ``tol`` (mm).
 
@@ -99,7 +103,15 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
         right.append(replace(fc, label=label))
         rows.append({"label": label, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3,
                      "check_points": fc.samples})
-    right = chain(right, closed=False)                   # junctions: one point each
+    # a piece shorter than MIN_EDGE goes, its neighbours joined (chain moves the next one's start by
+    # under a nanometre): a flank source that leads for a fraction of a nanometre is exact, but as an
+    # edge a few times OCC's confusion tolerance (1e-7 mm) it leaves the faces beside it meshed apart
+    # (sweep seed 5472: the tip corner's path, 0.26 nm, and a circular-spline triangulation with 552
+    # open edges)
+    short = [k for k, c in enumerate(right) if c.length() < MIN_EDGE]
+    for k in short:
+        rows[k]["dropped"] = f"{right[k].length() * 1e6:.3g} nm long, under the {MIN_EDGE * 1e6:g} nm shortest edge"
+    right = chain([c for k, c in enumerate(right) if k not in short], closed=False)   # junctions: one point each
     mirror = np.diag([1.0, -1.0])
     left = [p.transformed(mirror) for p in right]        # addendum → root, below the X axis
     pitch = 2.0 * np.pi / z
@@ -115,7 +127,7 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
         R = rotation(j * pitch)
         pieces.extend(p.transformed(R, tooth=j) for p in unit)
     prof = Profile(pieces, name="circular_spline", teeth=z)
-    poles = sum(r["poles"] for r in rows if r["label"] != "flank:radial")
+    poles = sum(r["poles"] for r in rows if r["label"] != "flank:radial" and "dropped" not in r)
     prof.report = {
         "pieces_per_flank": rows,
         "poles_per_flank": poles,
