@@ -182,18 +182,48 @@ def test_random_designs_report_sweep(seed):
     _every_quantity(seed, figures=seed % 10 == 0)
 
 
+#: Seed 5251 as the solver made it before it closed swallowtails next to B: its flank joined at B, where
+#: curve 3, past a cusp, crosses curve 1 (:meth:`~hdgear.geometry.circular_spline._Evaluator.swallowtail`
+#: off). No design of the 500-design sweep has a bore that crosses itself since; this is the test case of
+#: the refusal, which stays for any flank that crosses itself.
+_JOIN_AT_B = ("from hdgear.geometry import circular_spline as C; "
+              "C._Evaluator.swallowtail = lambda self, *a, **k: None")
+
+
+def _seed_5251():
+    from random_designs import random_design
+    return random_design(random.Random(5251))
+
+
+@pytest.fixture
+def joined_at_b(monkeypatch):
+    """This process's solver with the swallowtail closure off (see :data:`_JOIN_AT_B`)."""
+    from hdgear.geometry import circular_spline as C
+    monkeypatch.setattr(C._Evaluator, "swallowtail", lambda self, *a, **k: None)
+
+
+def test_seed_5251s_bore_is_simple_now_that_its_swallowtail_is_closed():
+    """The sweep found seed 5251's bore crossing itself at r = 50.75 mm and every command refused it (exit 3).
+    The crossing was a swallowtail: curve 3 runs past a cusp next to B and back, and curve 1 crosses it.
+    Closed short of the cusp, the bore is simple, and the design is checked like any other."""
+    from hdgear.analysis.interference2d import check_circular_spline
+    from hdgear.solution import solve
+    check_circular_spline(solve(_seed_5251()))                    # raised SolverError before
+
+
 def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_build(tmp_path):
-    """Sweep seed 5251 (m = 1.2022, 80/84 teeth, w0* = 2.242): the conjugate flank's envelope branches 3 and 1
-    cross, so the circular spline's bore is no simple polygon. ``check`` refuses it with exit 3, and so must
-    ``build``, although it solves the coning relief first (that relief, measured against the crossing bore,
-    refused the design with exit 2, a disagreement the sweep found); the build writes nothing."""
+    """A bore that is no simple polygon (seed 5251 joined at B, :data:`_JOIN_AT_B`): ``check`` refuses it with
+    exit 3, and so must ``build``, although it solves the coning relief first (that relief, measured against
+    the crossing bore, refused the design with exit 2, a disagreement the sweep found); the build writes
+    nothing."""
     import subprocess
     import sys
 
     from random_designs import random_design_file
     path = tmp_path / "design.toml"
     random_design_file(random.Random(5251), path)
-    run = lambda *a: subprocess.run([sys.executable, "-m", "hdgear", *a], capture_output=True, text=True,  # noqa: E731
+    cli = _JOIN_AT_B + "; import runpy, sys; sys.argv[0] = 'hdgear'; runpy.run_module('hdgear', run_name='__main__')"
+    run = lambda *a: subprocess.run([sys.executable, "-c", cli, *a], capture_output=True, text=True,  # noqa: E731
                                     cwd=tmp_path, timeout=300)
     chk = run("check", str(path), "--angles", "2")
     build = run("build", str(path), "-o", str(tmp_path / "out"), "-q", "--angles", "2")
@@ -206,14 +236,10 @@ def test_a_circular_spline_that_crosses_itself_is_refused_alike_by_check_and_bui
     assert not (tmp_path / "out").exists()
 
 
-def _seed_5251():
-    from random_designs import random_design
-    return random_design(random.Random(5251))
-
-
-def test_every_stage_that_builds_on_a_crossing_bore_refuses_it_with_exit_3():
-    """Seed 5251's bore crosses itself: the coning relief (used by the build, the check's sections and
-    the solids) and a study's solids refuse it as the check does, exit 3, not in a way of their own."""
+def test_every_stage_that_builds_on_a_crossing_bore_refuses_it_with_exit_3(joined_at_b):
+    """A bore that crosses itself (seed 5251 joined at B): the coning relief (used by the build, the check's
+    sections and the solids) and a study's solids refuse it as the check does, exit 3, not in a way of their
+    own."""
     from hdgear.analysis.relief import relief_of
     from hdgear.errors import SolverError
     from hdgear.solution import solve
@@ -242,7 +268,7 @@ def test_the_early_look_at_the_bore_uses_the_checks_polygons(monkeypatch):
     assert seen == [check_sag(sol.design)] and seen[0] == pytest.approx(0.0025 / 20.0)
 
 
-def test_with_another_circular_spline_the_hint_names_its_design():
+def test_with_another_circular_spline_the_hint_names_its_design(joined_at_b):
     """``check --against``: the crossing bore is the other design's, so the hint names that design."""
     from hdgear.analysis.assembly import Assembly
     from hdgear.analysis.interference2d import circular_spline_ring

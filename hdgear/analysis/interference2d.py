@@ -67,8 +67,9 @@ def circular_spline_ring(assembly: Assembly) -> tuple[shapely.Polygon, float]:
     plus two modules, its toothed bore the hole) and r_out.
 
     Raises SolverError when the bore is not a simple polygon: a conjugate flank whose envelope branches
-    cross each other (sweep seed 5251, w0* = 2.24 on a 80/84-tooth cup) has no circular spline to
-    check or to build. The stages that meet the bore before the check does call it through
+    cross each other has no circular spline to check or to build (sweep seed 5251, w0* = 2.24 on an
+    80/84-tooth cup, had one until the solver closed the swallowtails next to B; the tests keep that
+    flank as the case). The stages that meet the bore before the check does call it through
     :func:`check_circular_spline`, so that each refuses such a design as ``hdgear check`` does.
     """
     r_out = assembly.r_ded + 2.0 * assembly.cs.design.gear.module
