@@ -263,3 +263,62 @@ def test_a_cusp_next_to_b_closes_its_swallowtail():
     assert np.hypot(*near[0].T).max() > np.hypot(*f.evaluate_piece(p3, [p3.t1])[0][0]) + 0.1 * UM
     prof = circular_spline_profile(sol)
     assert prof.report["max_deviation_um"] <= d.export.spline_tol * 1e3
+
+
+class _AnalyticBranches:
+    """Two branches meeting at B (s = 1) as closed-form curves near r = 100 mm, for the swallowtail logic
+    alone: a source is (function of s, (lowest s, highest s), "envelope", curve number)."""
+
+    def __init__(self):
+        from types import SimpleNamespace
+        self.envelope = SimpleNamespace(tooth=SimpleNamespace(l1=1.0, l2=2.0))
+
+    def at(self, source, u):
+        return source[0](np.clip(np.atleast_1d(np.asarray(u, float)), *source[1]))
+
+    def limits(self, source):
+        return source[1]
+
+
+def _cusped(c: float, up: float):
+    """A branch of curve 3 (s ≥ 1) from B at s = 1 to a cusp at s = 1 + c and past it: (w³, 100 + up·w²)
+    with w = s − 1 − c. ``up`` = 1: its radius falls from B to the cusp (its innermost point) and rises
+    past it; −1: it rises to the cusp (its outermost point) and falls past it."""
+    return lambda s: np.stack([(s - 1.0 - c) ** 3, 100.0 + up * (s - 1.0 - c) ** 2], -1)
+
+
+@pytest.mark.parametrize("turning", ["arriving", "leaving"])
+def test_the_swallowtail_is_closed_whichever_branch_turns(turning):
+    """The cusp on the branch that arrives at B (seed 5351's case: curve 3 before curve 1, its cusp the
+    outermost point) and on the branch that leaves it (found by review: its cusp is its innermost point):
+    the join is where the regular branch crosses the turned one past its cusp, checked against a
+    brute-force crossing of dense polylines; a pair without a cusp stays joined at B."""
+    from hdgear.geometry.circular_spline import _Evaluator, _first_crossing
+    ev = _AnalyticBranches()
+    ev._cusp = _Evaluator._cusp.__get__(ev)
+    ev._crossing = _Evaluator._crossing.__get__(ev)
+    c = 0.01
+    up = 1.0 if turning == "leaving" else -1.0
+    turned = (_cusped(c, up), (1.0, 2.0), "envelope", 3)
+    B = turned[0](np.array([1.0]))[0]                      # (−c³, 100 ± c²)
+    # curve 1 (s ≤ 1) through B, rising toward B (leaving: it arrives) or away from it (arriving: it
+    # leaves), leaning so that it crosses the turned branch past its cusp
+    e = lambda s: 1.0 - s                                   # noqa: E731  (distance from B along s)
+    regular = (lambda s: np.stack([B[0] + 0.05 * e(s), B[1] + up * (-e(s))], -1), (0.0, 1.0), "envelope", 1)
+    sa, sb = (regular, turned) if turning == "leaving" else (turned, regular)
+    x = _Evaluator.swallowtail(ev, sa, 0.9 if sa[3] == 1 else 1.1, sb, 1.1 if sb[3] == 3 else 0.9, 1.0)
+    assert x is not None
+    lo_reg, hi_reg, lo_t, hi_t = 0.94, 1.0, 1.0 + c, 1.06          # the turned branch past its cusp
+    for _ in range(3):                                      # all segment pairs, zoomed in twice
+        t_reg, t_turned = np.linspace(lo_reg, hi_reg, 1001), np.linspace(lo_t, hi_t, 1001)
+        brute = _first_crossing(ev.at(regular, t_reg), t_reg, ev.at(turned, t_turned), t_turned)
+        assert brute is not None
+        w_reg, w_t = 2 * (t_reg[1] - t_reg[0]), 2 * (t_turned[1] - t_turned[0])
+        lo_reg, hi_reg, lo_t, hi_t = brute[0] - w_reg, brute[0] + w_reg, brute[1] - w_t, brute[1] + w_t
+    got = (x[0], x[1]) if turning == "leaving" else (x[1], x[0])
+    assert np.allclose(got, brute, atol=1e-6)
+    assert np.linalg.norm(ev.at(sa, [x[0]])[0] - ev.at(sb, [x[1]])[0]) < 1e-10
+    # without the cusp (one straight line through B, rising along the flank): no swallowtail
+    line = lambda s: np.stack([np.zeros_like(s), 100.0 + (s - 1.0)], -1)   # noqa: E731
+    assert _Evaluator.swallowtail(ev, (line, (0.0, 1.0), "envelope", 1), 0.9,
+                                  (line, (1.0, 2.0), "envelope", 3), 1.1, 1.0) is None

@@ -103,12 +103,14 @@ def circular_spline_profile(solution, tol: float | None = None, degree: int = 3)
         right.append(replace(fc, label=label))
         rows.append({"label": label, "poles": len(fc.poles), "deviation_um": fc.deviation * 1e3,
                      "check_points": fc.samples})
-    # a piece shorter than MIN_EDGE goes, its neighbours joined (chain moves the next one's start by
-    # under a nanometre): a flank source that leads for a fraction of a nanometre is exact, but as an
-    # edge a few times OCC's confusion tolerance (1e-7 mm) it leaves the faces beside it meshed apart
-    # (sweep seed 5472: the tip corner's path, 0.26 nm, and a circular-spline triangulation with 552
-    # open edges)
-    short = [k for k, c in enumerate(right) if c.length() < MIN_EDGE]
+    # a piece shorter than MIN_EDGE goes, its neighbours joined: a flank source that leads for a fraction
+    # of a nanometre is exact, but as an edge a few times OCC's confusion tolerance (1e-7 mm) it leaves
+    # the faces beside it meshed apart (sweep seed 5472: the tip corner's path, 0.26 nm, and a
+    # circular-spline triangulation with 552 open edges). Only where the next piece is a line (the
+    # radial piece, the case met): chain moves that line's start by under a nanometre, where a fitted
+    # B-spline's moved start would no longer be its exact curve's (the DXF copies those by their ends),
+    # and never the first or last piece, whose free ends lie on the tip and root circles
+    short = [k for k in range(1, len(right) - 1) if right[k].length() < MIN_EDGE and isinstance(right[k + 1], Line)]
     for k in short:
         rows[k]["dropped"] = f"{right[k].length() * 1e6:.3g} nm long, under the {MIN_EDGE * 1e6:g} nm shortest edge"
     right = chain([c for k, c in enumerate(right) if k not in short], closed=False)   # junctions: one point each

@@ -573,34 +573,36 @@ class _Evaluator:
 
     def swallowtail(self, sa, ua: float, sb, ub: float, s_join: float) -> tuple[float, float] | None:
         """Where ``sa`` crosses ``sb`` short of a cusp next to the point s = ``s_join`` that both reach
-        (B, where curve 1 runs on into curve 3); None when neither branch has such a cusp.
+        (B, where curve 1 runs on into curve 3, or 2 into 4); None when neither branch has such a cusp.
 
         Pieces run from the tip circle toward the root, so ``sa`` arrives at B with its radius rising and
         ``sb`` leaves it rising: one smooth curve. An envelope branch with a cusp next to B (a point where
         the envelope stops and turns back, the onset of undercut) arrives, or leaves, falling instead:
         through B the flank would run out to the cusp, back to B and out again along the other branch,
         a loop a few micrometres long and nanometres wide that lies inside the swept flexspline tooth
-        and that no B-spline can follow (seed 5351 of the sweep: 1.35 µm). The flank is then the branch
-        up to where it crosses the other one, short of the cusp: a corner of a few milliradians.
-        ``ua``, ``ub``: the pieces' parameters next to B (they say on which side of B each lies).
+        and that no B-spline can follow (seed 5351 of the sweep: 1.35 µm). The flank is then each branch
+        up to where they cross, short of the cusp (of both cusps, when both turn): a corner of a few
+        milliradians. ``ua``, ``ub``: the pieces' parameters next to B (unused: the side of B each branch
+        lies on follows from its curve, 1-2 on the first arc, s < l1, and 3-4 on the second).
         """
         l2 = self.envelope.tooth.l2
-        side_a = 1.0 if ua >= s_join else -1.0
-        side_b = 1.0 if ub >= s_join else -1.0
+        side_a, side_b = (-1.0 if src[3] in (1, 2) else 1.0 for src in (sa, sb))
         step = 1e-6 * l2
         r_join = float(np.hypot(*self.at(sa, [s_join])[0]))
-        a_turns = float(np.hypot(*self.at(sa, [s_join + side_a * step])[0])) > r_join
-        b_turns = float(np.hypot(*self.at(sb, [s_join + side_b * step])[0])) < r_join
+        a_turns = float(np.hypot(*self.at(sa, [s_join + side_a * step])[0])) > r_join    # arrives falling
+        b_turns = float(np.hypot(*self.at(sb, [s_join + side_b * step])[0])) < r_join    # leaves falling
         if not (a_turns or b_turns):
             return None
-        turned, side = (sa, side_a) if a_turns else (sb, side_b)
-        cusp = self.apex(turned, s_join, s_join + side * 0.05 * l2)    # its outermost point next to B
-        span = side * (cusp - s_join)
-        if span <= 0.0:
+        cusp_a = self._cusp(sa, s_join, side_a, outermost=True) if a_turns else None
+        cusp_b = self._cusp(sb, s_join, side_b, outermost=False) if b_turns else None
+        if (a_turns and cusp_a is None) or (b_turns and cusp_b is None):
             return None
-        beyond = np.linspace(cusp, cusp + side * 4.0 * span, 801)        # the turned branch past its cusp
-        near = lambda sd: np.linspace(s_join, s_join + sd * 4.0 * span, 801)  # noqa: E731
-        ta, tb = (beyond, near(side_b)) if a_turns else (near(side_a), beyond)
+        span = max(abs(c - s_join) for c in (cusp_a, cusp_b) if c is not None)
+
+        def past(cusp, side):           # a branch past its cusp (away from B), or from B when it has none
+            start = s_join if cusp is None else cusp
+            return np.linspace(start, start + side * 4.0 * span, 801)
+        ta, tb = past(cusp_a, side_a), past(cusp_b, side_b)
         guess = _first_crossing(self.at(sa, ta), ta, self.at(sb, tb), tb)
         if guess is None:
             return None
@@ -608,8 +610,29 @@ class _Evaluator:
             x = self._crossing(sa, guess[0], sb, guess[1])
         except SolverError:
             return None
-        u = x[0] if a_turns else x[1]
-        return x if side * (u - cusp) > 0.0 else None
+        short_of = all(c is None or side * (u - c) > 0.0 for c, side, u in ((cusp_a, side_a, x[0]), (cusp_b, side_b, x[1])))
+        return x if short_of else None
+
+    def _cusp(self, source, s_join: float, side: float, outermost: bool) -> float | None:
+        """Where ``source`` turns back next to B: its outermost (or innermost) point on the side ``side`` of
+        B, within 5 % of the tooth's arc length and the branch's limits, found on samples spaced
+        geometrically from B (a cusp can lie a micrometre from it) and refined; None when that is the
+        window's far end (the branch does not turn back there)."""
+        from scipy.optimize import minimize_scalar
+        lo, hi = self.limits(source)
+        reach = min(0.05 * self.envelope.tooth.l2, (hi - s_join) if side > 0 else (s_join - lo))
+        if reach <= 0.0:
+            return None
+        t = s_join + side * reach * np.r_[0.0, np.geomspace(1e-7, 1.0, 2000)]
+        sign = -1.0 if outermost else 1.0
+        r = sign * np.hypot(*self.at(source, t).T)
+        k = int(np.argmin(r))
+        if k == 0 or k == len(t) - 1:
+            return None
+        a, b = sorted((t[k - 1], t[k + 1]))
+        res = minimize_scalar(lambda u: sign * float(np.hypot(*self.at(source, [u])[0])), bounds=(a, b),
+                              method="bounded", options={"xatol": 1e-14})
+        return float(res.x)
 
     def _crossing(self, sa, ua: float, sb, ub: float) -> tuple[float, float]:
         """Newton's method on sa(ua) = sb(ub) from the guess, within both sources' limits."""
