@@ -265,19 +265,23 @@ def test_a_cusp_next_to_b_closes_its_swallowtail():
     assert prof.report["max_deviation_um"] <= d.export.spline_tol * 1e3
 
 
-class _AnalyticBranches:
-    """Two branches meeting at B (s = 1) as closed-form curves near r = 100 mm, for the swallowtail logic
-    alone: a source is (function of s, (lowest s, highest s), "envelope", curve number)."""
+def _analytic_branches():
+    """The solver's junction evaluator on closed-form branches meeting at B (s = 1) near r = 100 mm, for the
+    swallowtail logic alone: a source is (function of s, (lowest s, highest s), "envelope", curve number)."""
+    from types import SimpleNamespace
 
-    def __init__(self):
-        from types import SimpleNamespace
-        self.envelope = SimpleNamespace(tooth=SimpleNamespace(l1=1.0, l2=2.0))
+    from hdgear.geometry.circular_spline import _Evaluator
 
-    def at(self, source, u):
-        return source[0](np.clip(np.atleast_1d(np.asarray(u, float)), *source[1]))
+    class Analytic(_Evaluator):
+        def __init__(self):
+            self.envelope = SimpleNamespace(tooth=SimpleNamespace(l1=1.0, l2=2.0))
 
-    def limits(self, source):
-        return source[1]
+        def at(self, source, u):
+            return source[0](np.clip(np.atleast_1d(np.asarray(u, float)), *source[1]))
+
+        def limits(self, source):
+            return source[1]
+    return Analytic()
 
 
 def _cusped(c: float, up: float):
@@ -293,10 +297,8 @@ def test_the_swallowtail_is_closed_whichever_branch_turns(turning):
     outermost point) and on the branch that leaves it (found by review: its cusp is its innermost point):
     the join is where the regular branch crosses the turned one past its cusp, checked against a
     brute-force crossing of dense polylines; a pair without a cusp stays joined at B."""
-    from hdgear.geometry.circular_spline import _Evaluator, _first_crossing
-    ev = _AnalyticBranches()
-    ev._cusp = _Evaluator._cusp.__get__(ev)
-    ev._crossing = _Evaluator._crossing.__get__(ev)
+    from hdgear.geometry.circular_spline import _first_crossing
+    ev = _analytic_branches()
     c = 0.01
     up = 1.0 if turning == "leaving" else -1.0
     turned = (_cusped(c, up), (1.0, 2.0), "envelope", 3)
@@ -306,7 +308,7 @@ def test_the_swallowtail_is_closed_whichever_branch_turns(turning):
     e = lambda s: 1.0 - s                                   # noqa: E731  (distance from B along s)
     regular = (lambda s: np.stack([B[0] + 0.05 * e(s), B[1] + up * (-e(s))], -1), (0.0, 1.0), "envelope", 1)
     sa, sb = (regular, turned) if turning == "leaving" else (turned, regular)
-    x = _Evaluator.swallowtail(ev, sa, 0.9 if sa[3] == 1 else 1.1, sb, 1.1 if sb[3] == 3 else 0.9, 1.0)
+    x = ev.swallowtail(sa, sb, 1.0)
     assert x is not None
     lo_reg, hi_reg, lo_t, hi_t = 0.94, 1.0, 1.0 + c, 1.06          # the turned branch past its cusp
     for _ in range(3):                                      # all segment pairs, zoomed in twice
@@ -320,5 +322,4 @@ def test_the_swallowtail_is_closed_whichever_branch_turns(turning):
     assert np.linalg.norm(ev.at(sa, [x[0]])[0] - ev.at(sb, [x[1]])[0]) < 1e-10
     # without the cusp (one straight line through B, rising along the flank): no swallowtail
     line = lambda s: np.stack([np.zeros_like(s), 100.0 + (s - 1.0)], -1)   # noqa: E731
-    assert _Evaluator.swallowtail(ev, (line, (0.0, 1.0), "envelope", 1), 0.9,
-                                  (line, (1.0, 2.0), "envelope", 3), 1.1, 1.0) is None
+    assert ev.swallowtail((line, (0.0, 1.0), "envelope", 1), (line, (1.0, 2.0), "envelope", 3), 1.0) is None

@@ -277,21 +277,25 @@ def _psi_on_radii(P: np.ndarray, par: np.ndarray, radii: np.ndarray):
     return best, best_par
 
 
-def _first_crossing(Pa, ta, Pb, tb):
-    """Parameters where two short polylines cross (every pair of segments tried), the one nearest
-    the start of ``Pa``; None if they do not cross."""
-    p, r = Pa[:-1][:, None, :], np.diff(Pa, axis=0)[:, None, :]
-    q, s_ = Pb[:-1][None, :, :], np.diff(Pb, axis=0)[None, :, :]
+def _first_crossing(Pa, ta, Pb, tb, ia=None, ib=None, slack: float = 0.0):
+    """Parameters where two polylines cross, every pair of their segments starting at the points ``ia``
+    of Pa and ``ib`` of Pb tried (default: all), the pair first in Pa's order; each segment's ends count
+    within ``slack`` of its length. None if they do not cross."""
+    ia = np.arange(len(Pa) - 1) if ia is None else ia
+    ib = np.arange(len(Pb) - 1) if ib is None else ib
+    p, r = Pa[ia][:, None, :], (Pa[ia + 1] - Pa[ia])[:, None, :]
+    q, s_ = Pb[ib][None, :, :], (Pb[ib + 1] - Pb[ib])[None, :, :]
     cross = lambda u, v: u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # noqa: E731
     den = cross(r, s_)
     with np.errstate(divide="ignore", invalid="ignore"):
         u = cross(q - p, s_) / den
         v = cross(q - p, r) / den
-    ok = (den != 0) & (u >= 0.0) & (u <= 1.0) & (v >= 0.0) & (v <= 1.0)
+    ok = (den != 0) & (u >= -slack) & (u <= 1 + slack) & (v >= -slack) & (v <= 1 + slack)
     if not ok.any():
         return None
     i, j = np.argwhere(ok)[0]
-    return (ta[i] + u[i, j] * (ta[i + 1] - ta[i]), tb[j] + v[i, j] * (tb[j + 1] - tb[j]))
+    ka, kb = ia[i], ib[j]
+    return (ta[ka] + u[i, j] * (ta[ka + 1] - ta[ka]), tb[kb] + v[i, j] * (tb[kb + 1] - tb[kb]))
 
 
 def _polyline_crossing(Pa, ta, Pb, tb, near_a, near_b):
@@ -301,19 +305,7 @@ def _polyline_crossing(Pa, ta, Pb, tb, near_a, near_b):
     ia, ib = ia[ia < len(Pa) - 1], ib[ib < len(Pb) - 1]
     if ia.size == 0 or ib.size == 0:
         return None
-    p, r = Pa[ia][:, None, :], (Pa[ia + 1] - Pa[ia])[:, None, :]
-    q, s_ = Pb[ib][None, :, :], (Pb[ib + 1] - Pb[ib])[None, :, :]
-    cross = lambda u, v: u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # noqa: E731
-    den = cross(r, s_)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = cross(q - p, s_) / den
-        v = cross(q - p, r) / den
-    ok = (den != 0) & (u >= -1e-9) & (u <= 1 + 1e-9) & (v >= -1e-9) & (v <= 1 + 1e-9)
-    if not ok.any():
-        return None
-    i, j = np.argwhere(ok)[0]
-    ka, kb = ia[i], ib[j]
-    return (ta[ka] + u[i, j] * (ta[ka + 1] - ta[ka]), tb[kb] + v[i, j] * (tb[kb + 1] - tb[kb]))
+    return _first_crossing(Pa, ta, Pb, tb, ia, ib, slack=1e-9)
 
 
 def build_flank(envelope: Envelope, domain: ConjugateDomain, r_add: float, r_ded: float,
@@ -564,14 +556,14 @@ class _Evaluator:
             pa = self.at(sa, [l1])[0]
             pb = self.at(sb, [l1])[0]
             if np.linalg.norm(pa - pb) < TOLERANCES.branch_intersection:
-                closed = self.swallowtail(sa, ua, sb, ub, l1)
+                closed = self.swallowtail(sa, sb, l1)
                 return (l1, l1) if closed is None else closed
         guess = _polyline_crossing(sa[0], sa[1], sb[0], sb[1], ua, ub)
         if guess is not None:
             ua, ub = guess
         return self._crossing(sa, ua, sb, ub)
 
-    def swallowtail(self, sa, ua: float, sb, ub: float, s_join: float) -> tuple[float, float] | None:
+    def swallowtail(self, sa, sb, s_join: float) -> tuple[float, float] | None:
         """Where ``sa`` crosses ``sb`` short of a cusp next to the point s = ``s_join`` that both reach
         (B, where curve 1 runs on into curve 3, or 2 into 4); None when neither branch has such a cusp.
 
@@ -582,8 +574,8 @@ class _Evaluator:
         a loop a few micrometres long and nanometres wide that lies inside the swept flexspline tooth
         and that no B-spline can follow (seed 5351 of the sweep: 1.35 µm). The flank is then each branch
         up to where they cross, short of the cusp (of both cusps, when both turn): a corner of a few
-        milliradians. ``ua``, ``ub``: the pieces' parameters next to B (unused: the side of B each branch
-        lies on follows from its curve, 1-2 on the first arc, s < l1, and 3-4 on the second).
+        milliradians. The side of B each branch lies on follows from its curve: 1-2 on the first arc
+        (s < l1), 3-4 on the second.
         """
         l2 = self.envelope.tooth.l2
         side_a, side_b = (-1.0 if src[3] in (1, 2) else 1.0 for src in (sa, sb))
