@@ -372,3 +372,28 @@ def test_a_relieved_tooth_out_of_mesh_gets_a_bound_and_every_tooth_in_mesh_its_e
         assert in_mesh.sum() >= 4 and (~in_mesh).sum() >= 4
         assert np.array_equal(got[in_mesh], want[in_mesh])
         assert np.all(got[~in_mesh] >= engine.mesh_gap) and np.all(got[~in_mesh] <= want[~in_mesh] + 1e-12)
+
+
+def test_the_reliefs_pruned_searches_give_what_measuring_every_pair_gives(coarse_relief):
+    """The relief's distance searches skip the pairs (placement, point) whose cheap grid bound shows they
+    cannot matter (:meth:`_Swept.smallest`, :meth:`_Swept.nearest`); they must return, number for number,
+    what measuring every pair returns: the smallest over every placement, and per point the smallest over
+    every STRIDE-th placement and the placements next to its three best of those."""
+    from hdgear.analysis.relief import STRIDE, _Swept
+
+    sol, R = coarse_relief
+    for z in (float(R.zs[-1]), float(R.zs[2])):
+        sw = _Swept(R, section_solution(sol, R.coning, z), R.base, R.pieces)
+        for P in (R.base, R.tooth_at(z)[0]):
+            every = sw.all(P)                                     # (placements, points), every pair measured
+            assert sw.smallest(P) == every.min()
+            coarse = np.arange(0, len(sw.O), STRIDE)
+            D = every[coarse]
+            best = coarse[np.argsort(D, axis=0, kind="stable")[:3]]
+            want = D.min(axis=0)
+            for j in range(len(P)):
+                near = np.clip((best[:, j, None] + np.arange(-STRIDE, STRIDE + 1)).ravel(), 0, len(sw.O) - 1)
+                want[j] = min(want[j], every[near, j].min())
+            assert np.array_equal(sw.nearest(P), want)
+            lower, upper = sw.engine.bounds_near(sw._frames(np.arange(len(sw.O)), P).reshape(-1, 2), sw.bound)
+            assert np.all(lower <= every.ravel()) and np.all(every.ravel() <= upper)

@@ -247,6 +247,30 @@ class ClearanceEngine:
         out[near] = value
         return out
 
+    def bounds_near(self, P: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper): bounds, per point, of what :meth:`signed_distance_near` ``(P, bound)`` returns,
+        from its cheap parts alone (no nearest-vertex search). Where it returns a bound itself (a point
+        deep inside the tip circle, or one the grid puts beyond ``bound``) both are that value; a point
+        it searches gets the grid's bounds, the node's distance less and plus the step to it (the
+        distance is 1-Lipschitz); a point off the grid gets (−inf, inf). A search for the smallest
+        distance under some v can skip the points whose lower bound exceeds v."""
+        below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag
+        near = below < bound
+        lower, upper = below.copy(), below.copy()
+        Q = P[near]
+        if len(Q) == 0:
+            return lower, upper
+        lo, step, shape, grid = self._grid
+        ij = np.rint((Q - lo) / step).astype(int)
+        inside = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
+        ij = np.clip(ij, 0, shape - 1)
+        e = Q - (lo + ij * step)
+        g = grid[ij[:, 0], ij[:, 1]]
+        r = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+        lower[near] = np.where(inside, g - r, -np.inf)
+        upper[near] = np.where(inside, np.where(g - r > bound, g - r, g + r), np.inf)
+        return lower, upper
+
     @cached_property
     def _grid(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """:meth:`_make_grid`, kept per window: every section of a check, the relief's engines and the design

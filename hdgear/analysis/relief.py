@@ -286,7 +286,7 @@ class Relief:
                               f"the coning relief of the section z = {z:g} mm cuts the flexspline tooth through: "
                               "the circular spline's teeth sweep across it there (set flexspline.design_section "
                               "= \"middle\", a longer cup_length, or coning = \"none\" to see the interference)")
-        final = float(sw.all(P).min())          # every placement, not only the nearest ones: the check
+        final = sw.smallest(P)                  # every placement, not only the nearest ones: the check
         return RelievedSection(z, w, c, P, r, final, float(d0.min()), P0)
 
     def _tip_ends(self, sw, circle, A_left, A_right, c: float) -> tuple[float | None, float | None]:
@@ -389,18 +389,56 @@ class _Swept:
             out[a:a + step] = self._at(self.O[kk, None, :], self.n[kk, None, :], P[None])
         return out
 
+    def _frames(self, k: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """The tooth points P (K, 2) placed at placements ``k`` (any shape): shape k.shape + (K, 2)."""
+        O, n = self.O[k][..., None, :], self.n[k][..., None, :]
+        t = np.stack([-n[..., 1], n[..., 0]], -1)
+        return O + P[..., 0, None] * t + P[..., 1, None] * n
+
+    def _measured(self, G: np.ndarray, need: np.ndarray, lower: np.ndarray) -> np.ndarray:
+        """The signed distances of the placed points G where ``need``, their lower bounds elsewhere."""
+        out = lower.copy()
+        out[need] = self.engine.signed_distance_near(G[need], self.bound)
+        return out
+
+    def smallest(self, P: np.ndarray) -> float:
+        """The smallest signed distance of any point at any placement: ``all(P).min()``, the same number,
+        with the nearest-vertex search done only where it can matter. Every pair's cheap bounds
+        (:meth:`ClearanceEngine.bounds_near`) come first; the pair with the smallest upper bound is
+        measured, and its distance m bounds the answer from above; then only the pairs whose lower
+        bound is at most m are measured (a few per cent of them: the others' distances, and the values
+        :meth:`all` gives them, lie above m)."""
+        if len(self.O) == 0:
+            return float("inf")
+        G = self._frames(np.arange(len(self.O)), P).reshape(-1, 2)
+        lower, upper = self.engine.bounds_near(G, self.bound)
+        m = float(self.engine.signed_distance_near(G[[int(np.argmin(upper))]], self.bound)[0])
+        return float(min(m, self._measured(G, lower <= m, lower).min()))
+
     def nearest(self, P: np.ndarray) -> np.ndarray:
         """Each point's smallest signed distance over the placements, (points,): every STRIDE-th placement
-        first, then every placement next to each point's three best of those."""
+        first, then every placement next to each point's three best of those.
+
+        The same numbers as measuring every one of those pairs, with fewer measured: in the coarse
+        pass a pair whose lower bound (:meth:`ClearanceEngine.bounds_near`) exceeds the point's third
+        smallest upper bound cannot be one of its three best, and in the fine pass a pair whose lower
+        bound exceeds the point's best so far cannot lower it; neither is measured."""
         if len(self.O) == 0:
             return np.full(len(P), np.inf)
         coarse = np.arange(0, len(self.O), STRIDE)
-        D = self.all(P, coarse)
+        G = self._frames(coarse, P)                                               # (coarse, points, 2)
+        lower, upper = (b.reshape(G.shape[:2]) for b in self.engine.bounds_near(G.reshape(-1, 2), self.bound))
+        third = np.partition(upper, 2, axis=0)[2] if len(coarse) > 2 else np.full(len(P), np.inf)
+        D = self._measured(G, lower <= third, lower)
         best = coarse[np.argsort(D, axis=0)[:3]]                                  # (3, points)
         near = (best[:, None, :] + np.arange(-STRIDE, STRIDE + 1)[None, :, None]).reshape(-1, len(P))
         near = np.clip(near, 0, len(self.O) - 1)
-        return np.minimum(D.min(axis=0), self._at(self.O[near], self.n[near],
-                                                  np.broadcast_to(P, near.shape + (2,))).min(axis=0))
+        so_far = D.min(axis=0)
+        O, n = self.O[near], self.n[near]
+        t = np.stack([-n[..., 1], n[..., 0]], -1)
+        G = O + P[None, :, 0, None] * t + P[None, :, 1, None] * n                 # (near, points, 2)
+        lower, _ = (b.reshape(G.shape[:2]) for b in self.engine.bounds_near(G.reshape(-1, 2), self.bound))
+        return np.minimum(so_far, self._measured(G, lower <= so_far[None], lower).min(axis=0))
 
 
 def section_solution(solution: Solution, coning: Coning, z: float) -> Solution:
