@@ -521,3 +521,46 @@ def test_a_check_on_one_allowed_core_starts_one_worker(monkeypatch, solution):
     monkeypatch.setattr(child.os, "sched_getaffinity", lambda pid: {0}, raising=False)
     run_check(solution, angles=2, sections=False)
     assert len(seen["pids"]) == 1
+
+
+def test_workers_that_make_the_coned_sections_find_what_sections_made_here_find(monkeypatch):
+    """A cup's coned sections are made in the workers (:class:`ConedSections`, sent once, and the
+    modules they need preloaded): each angle's intersection must be the one the same sections, made in
+    this process and sent whole, give. The cup is the coarse one with the fault that only the 3D check
+    sees (its relief interpolated along the axis by a cubic, no allowance; ``test_coning``), so that
+    the volumes, depths and pieces compared are not zero."""
+    from conftest import COARSE
+    from scipy.interpolate import PchipInterpolator
+
+    from hdgear.analysis import relief as RL
+    from hdgear.analysis.assembly import Assembly, mesh_period
+    from hdgear.analysis.check import ConedSections, check_sag, half_turn_symmetric
+    from hdgear.analysis.interference2d import Overlap2D
+
+    def pchip_tooth_at(self, z):
+        P = PchipInterpolator(self.zs, np.stack([s.points for s in self.sections]), axis=0)(z)
+        return P, (0.0, 0.0)
+
+    monkeypatch.setattr(RL.Relief, "tooth_at", pchip_tooth_at)     # made here: the workers get its teeth
+    sol = solve(default_design().with_changes(**COARSE).with_changes(flexspline={"relief_clearance": 0.0}))
+    d = sol.design
+    asm = Assembly(sol, sag=check_sag(d))
+    ring = (asm.cs_outline, Overlap2D(asm, d.check.interference_tol).r_out,
+            d.resolved_values()["flexspline"]["width"], d.check.interference_tol)
+    coned = ConedSections.of(sol, asm)
+    states = [asm.state(k * mesh_period(asm.z_circ) / 4) for k in range(4)]
+    here = IntersectionPool(ring, workers=0)
+    with IntersectionPool(ring, workers=1, preload=("hdgear.analysis.check",)) as there:
+        there.start(expected=len(states))
+        there.set_sections(coned, 1)
+        for st in states:
+            outline, wall = coned.at(st.theta)
+            here.submit(st.theta, outline, wall, half_turn_symmetric(st), asm.z_flex)
+            there.submit(st.theta, None, None, half_turn_symmetric(st), asm.z_flex)
+        made_there = there.results()
+    made_here = here.results()
+    assert any(r.pieces for r in made_here)
+    for a, b in zip(made_here, made_there):
+        assert (a.theta, a.volume, a.depth, a.pieces) == (b.theta, b.volume, b.depth, b.pieces)
+    with pytest.raises(RuntimeError, match="set_sections"):
+        IntersectionPool(ring, workers=0).submit(0.0, None, None)

@@ -376,8 +376,9 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         # pool only checks the bore's polygon; the ring is built in the workers.
         from ..child import MAX_WORKERS, usable_cores
         workers = usable_cores(MAX_WORKERS) if workers is None else workers
+        coned = sections and asm.fs.design.flexspline.type == "cup"
         pool = IntersectionPool((asm.cs_outline, overlap2d.r_out, width, tol),     # the 2D check's ring
-                                workers)
+                                workers, preload=("hdgear.analysis.check",) if coned else ())
         times["3D set-up"] = time.perf_counter() - t
     results: list[AngleResult] = []
     at_zero = None
@@ -397,12 +398,15 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
         times["assembled states"] = time.perf_counter() - t
         if pool is not None:            # the 3D work starts in its own processes, the 2D goes on here
             t = time.perf_counter()
-            # the workers build the ring while the coned sections are made here, and take each angle's
-            # band as soon as it is made
+            # the workers build the ring while the relief is made here; a cup's coned sections are then
+            # made in the workers, each angle's as its job arrives, while this process does the 2D work
             pool.start(expected=len(states))
-            if sections and asm.fs.design.flexspline.type == "cup":
-                for state, (outline, wall) in zip(states, iter_coned_sections(solution, asm, thetas, against)):
-                    pool.submit(state.theta, outline, wall, half_turn_symmetric(state), asm.z_flex)
+            if coned:
+                # the workers make each angle's coned sections themselves (ConedSections)
+                coned = ConedSections.of(solution, asm, against)
+                pool.set_sections(coned, len(coned.zs) * (len(states[0].outline) + len(states[0].inner_wall)))
+                for state in states:
+                    pool.submit(state.theta, None, None, half_turn_symmetric(state), asm.z_flex)
             else:
                 for state in states:
                     pool.submit(state.theta, state.outline, state.inner_wall, half_turn_symmetric(state))
@@ -456,16 +460,8 @@ def check_sag(design) -> float:
 
 
 def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
-    """The deformed transverse sections of a cup's toothed rim for the 3D check, at every angle.
-
-    Sections at the relief's sections (coning relief) or the check's (coning none), and midway between
-    neighbours; each is the 2D assembled state at that section's deformation (the relieved tooth
-    there), with the points of the design section's state (:class:`Assembly` ``samples``), and each
-    point lifted along the axis by the teeth's lean: a point h above the neutral layer, where the
-    radial deformation is w and falls to 0 at the diaphragm's plane z_p, moves by h·w / (z_p − z).
-
-    Returns (outlines, walls): per angle, arrays (L, N, 3) and (L, M, 3).
-    """
+    """The deformed transverse sections of a cup's toothed rim for the 3D check, at every angle
+    (:class:`ConedSections`). Returns (outlines, walls): per angle, arrays (L, N, 3) and (L, M, 3)."""
     outlines, walls = [], []
     for outline, wall in iter_coned_sections(solution, asm, thetas, against):
         outlines.append(outline)
@@ -474,24 +470,71 @@ def coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
 
 
 def iter_coned_sections(solution: Solution, asm: Assembly, thetas, against=None):
-    """:func:`coned_sections` one angle at a time: yields (outline (L, N, 3), wall (L, M, 3)) per θ, in order
-    (the same numbers; the 3D check hands each angle to its workers as it is made)."""
-    from ..geometry.coning import Coning
-    from .relief import relief_of, section_solution
-    d = solution.design
-    coning = Coning.of(d)
-    relief = relief_of(solution)
-    base = relief.zs if relief is not None else coning.sections(d.check.sections)
-    zs = np.sort(np.r_[base, (base[1:] + base[:-1]) / 2.0])
-    samples = (asm.land_samples, asm._wall_samples)
-    r_m = asm.kin.r_m
-    levels = []
-    for z in zs:
-        sol_z = section_solution(solution, coning, float(z))
-        tooth = None if relief is None else relief.tooth_at(float(z))[0]
-        levels.append((float(z), sol_z, Assembly(sol_z, against, sag=asm.sag, tooth_polygon=tooth, samples=samples,
-                                                 tip_span=None if relief is None else relief.tip_span)))
+    """:func:`coned_sections` one angle at a time: yields (outline (L, N, 3), wall (L, M, 3)) per θ, in order."""
+    sections = ConedSections.of(solution, asm, against)
     for theta in thetas:
+        yield sections.at(float(theta))
+
+
+class ConedSections:
+    """The deformed transverse sections of a cup's toothed rim for the 3D check, at any angle.
+
+    Sections at the relief's sections (coning relief) or the check's (coning none), and midway between
+    neighbours; each is the 2D assembled state at that section's deformation (the relieved tooth
+    there), with the points of the design section's state (:class:`Assembly` ``samples``), and each
+    point lifted along the axis by the teeth's lean: a point h above the neutral layer, where the
+    radial deformation is w and falls to 0 at the diaphragm's plane z_p, moves by h·w / (z_p − z).
+
+    It pickles small (the solutions without their caches, the relieved teeth, the sections' z): the
+    3D check's workers receive it once and make each angle's sections themselves, from the same
+    numbers by the same code, so that this process does the 2D work meanwhile.
+    """
+
+    def __init__(self, solution: Solution, against: Solution | None, zs, teeth, tip_span, samples, sag: float):
+        self.solution, self.against = solution, against
+        self.zs = [float(z) for z in zs]
+        self.teeth = teeth
+        self.tip_span = tip_span
+        self.samples = samples
+        self.sag = float(sag)
+        self._levels = None
+
+    @classmethod
+    def of(cls, solution: Solution, asm: Assembly, against: Solution | None = None) -> "ConedSections":
+        from .relief import relief_of
+        from ..geometry.coning import Coning
+        relief = relief_of(solution)
+        base = relief.zs if relief is not None else Coning.of(solution.design).sections(solution.design.check.sections)
+        zs = np.sort(np.r_[base, (base[1:] + base[:-1]) / 2.0])
+        teeth = [None if relief is None else relief.tooth_at(float(z))[0] for z in zs]
+        bare = lambda s: None if s is None else replace(s, cache={})           # noqa: E731
+        return cls(bare(solution), bare(against), zs, teeth, None if relief is None else relief.tip_span,
+                   (asm.land_samples, asm._wall_samples), asm.sag)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_levels"] = None                  # rebuilt where it is used
+        return state
+
+    @property
+    def levels(self) -> list:
+        if self._levels is None:
+            from ..geometry.coning import Coning
+            from .relief import section_solution
+            coning = Coning.of(self.solution.design)
+            self._coning = coning
+            self._levels = []
+            for z, tooth in zip(self.zs, self.teeth):
+                sol_z = section_solution(self.solution, coning, z)
+                self._levels.append((z, sol_z, Assembly(sol_z, self.against, sag=self.sag, tooth_polygon=tooth,
+                                                        samples=self.samples, tip_span=self.tip_span)))
+        return self._levels
+
+    def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """The sections at wave-generator angle ``theta``: (outline (L, N, 3), wall (L, M, 3))."""
+        levels = self.levels
+        r_m = self.solution.kinematics.r_m
+        pivot = self._coning.pivot
         outline = wall = None
         for level, (z, sol_z, az) in enumerate(levels):
             st = az.state(float(theta))
@@ -501,10 +544,10 @@ def iter_coned_sections(solution: Solution, asm: Assembly, thetas, against=None)
             for P, out in ((st.outline, outline), (st.inner_wall, wall)):
                 phi = np.arctan2(P[:, 1], P[:, 0]) - theta
                 rho = sol_z.kinematics.curve.radius(phi, order=0)[0]
-                lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - r_m) / (coning.pivot - z)
+                lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - r_m) / (pivot - z)
                 out[level, :, :2] = P
                 out[level, :, 2] = z + lift
-        yield outline, wall
+        return outline, wall
 
 
 def _teeth_of_pieces(pieces: list, state) -> list[int]:

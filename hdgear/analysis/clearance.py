@@ -364,7 +364,18 @@ class ClearanceEngine:
         # a tooth out of mesh needs only a lower bound above mesh_gap; the vertices near the ring, a
         # quarter or so, are measured. If nothing came within mesh_gap, every vertex is measured, so the
         # smallest clearance is exact.
-        dt = self.signed_distance_near(P, self.mesh_gap)
+        # Only each part's smallest value is kept (left flank, tip land, right flank of each tooth), so a
+        # vertex whose lower bound (:meth:`bounds_near`) exceeds the smallest upper bound of its part is
+        # not measured: it cannot be that part's smallest, and its bound (the value it gets) cannot
+        # undercut it. The parts' numbers are those of measuring every vertex.
+        lower, upper = self.bounds_near(P, self.mesh_gap)
+        part = np.broadcast_to(np.searchsorted([a + 1, b], np.arange(k), side="right"), (z, k))
+        group = (np.arange(z)[:, None] * 3 + part).ravel()                   # (tooth, part) of each vertex
+        least = np.full(3 * z, np.inf)
+        np.minimum.at(least, group, upper)
+        need = lower <= least[group]
+        dt = lower.copy()
+        dt[need] = self.signed_distance_near(P[need], self.mesh_gap)
         if not (dt < self.mesh_gap).any():
             dt = self.signed_distance_to_cs(P)
         dt = dt.reshape(z, k)

@@ -559,6 +559,14 @@ def inradius(section: m3.CrossSection, tolerance: float) -> float:
 _WAKE = 0.5      # s: the longest the caller waits for a worker without checking signals and bounds
 
 
+def with_sections(job: tuple, sections) -> tuple:
+    """A job of :class:`IntersectionPool` with its sections made by ``sections`` if it carries none."""
+    theta, outline, wall, symmetric, teeth = job
+    if outline is None:
+        outline, wall = sections.at(theta)
+    return theta, outline, wall, symmetric, teeth
+
+
 def _worker_command(parent: int, label: int) -> list[str]:
     return child_command("hdgear.mesh.worker", parent, label)
 
@@ -592,6 +600,9 @@ class IntersectionPool:
         Worker processes (at most one per job).
     time_scale : float
         Multiplies :func:`time_bound`.
+    preload : tuple of str
+        Modules each worker imports once its ring is built, while it waits for its first job (what
+        :meth:`set_sections`'s object needs, imported while the caller prepares it).
 
     Notes
     -----
@@ -599,13 +610,14 @@ class IntersectionPool:
     from a thread that outlives the pool (the calling thread, as :func:`run_check` does).
     """
 
-    def __init__(self, ring_args: tuple, workers: int = 1, time_scale: float = 1.0):
+    def __init__(self, ring_args: tuple, workers: int = 1, time_scale: float = 1.0, preload: tuple = ()):
         bore, r_outer, width, tolerance = ring_args
         bore = clean_contour(bore, "the circular-spline bore")
         self.ring_args = (bore, float(r_outer), float(width), float(tolerance))
         self.ring_vertices = len(bore) + _OUTER_SAMPLES
         self.workers = max(0, int(workers))
         self.time_scale = float(time_scale)
+        self.preload = tuple(preload)
         self._jobs: list[tuple] = []
         self._procs: list = []
         self._threads: list = []
@@ -616,10 +628,25 @@ class IntersectionPool:
         self._feeds: list = []           # per worker: the queue of pickles its feeder thread writes
         self._feeders: list = []
         self._submitted: list[float] = []  # per job: when it was handed over (a worker cannot start it before)
+        self._sections = None              # what makes a job's sections when it carries none (set_sections)
+        self._section_vertices = 0
 
-    def submit(self, theta: float, outline: np.ndarray, wall: np.ndarray, symmetric: bool = False,
+    def set_sections(self, sections, vertices: int) -> None:
+        """What makes the sections of the jobs submitted without them: ``sections.at(theta)`` returns
+        (outline, wall), as :meth:`submit` takes them (a picklable object, such as
+        :class:`hdgear.analysis.check.ConedSections`); each worker receives it once, before the jobs that
+        follow, and calls it for each such job, so that the caller need not make and send them.
+        ``vertices``: the points of one job's sections (for the time bound)."""
+        self._sections = sections
+        self._section_vertices = int(vertices)
+        self._sections_body = pickle.dumps(("sections", sections), protocol=pickle.HIGHEST_PROTOCOL)
+        for q in self._feeds:                     # started: to each worker now (else start() sends it)
+            q.put(self._sections_body)
+
+    def submit(self, theta: float, outline: np.ndarray | None, wall: np.ndarray | None, symmetric: bool = False,
                teeth: int = 0) -> None:
-        """Add a job; after :meth:`start` with ``expected`` it goes to its worker at once.
+        """Add a job; after :meth:`start` with ``expected`` it goes to its worker at once. ``outline`` and
+        ``wall`` None: the worker makes them (:meth:`set_sections`, called before).
 
         Raises
         ------
@@ -629,7 +656,10 @@ class IntersectionPool:
         """
         if self._procs and not self._feeds:
             raise RuntimeError("IntersectionPool.submit after the workers were told that no job follows")
-        job = (float(theta), np.asarray(outline), np.asarray(wall), bool(symmetric), int(teeth))
+        if outline is None and self._sections is None:
+            raise RuntimeError("IntersectionPool.submit without sections before set_sections")
+        job = (float(theta), None if outline is None else np.asarray(outline),
+               None if wall is None else np.asarray(wall), bool(symmetric), int(teeth))
         index = len(self._jobs)
         self._jobs.append(job)
         self._submitted.append(time.monotonic())
@@ -670,8 +700,13 @@ class IntersectionPool:
         self._feeds = [queue.SimpleQueue() for _ in range(n)]
         self._started_at = time.monotonic()
         ring = pickle.dumps(self.ring_args, protocol=pickle.HIGHEST_PROTOCOL)
+        preload = pickle.dumps(("preload", self.preload), protocol=pickle.HIGHEST_PROTOCOL) if self.preload else None
         for q in self._feeds:
             q.put(ring)
+            if preload is not None:
+                q.put(preload)
+            if self._sections is not None:
+                q.put(self._sections_body)
         for index in range(len(self._jobs)):                     # the jobs submitted before the start
             self._hand_over(index)
         for k in range(n):
@@ -702,6 +737,8 @@ class IntersectionPool:
 
     def _job_vertices(self, job: int) -> int:
         outline, wall = self._jobs[job][1], self._jobs[job][2]
+        if outline is None:
+            return self._section_vertices
         return int(np.prod(outline.shape[:-1]) + np.prod(wall.shape[:-1]))
 
     def results(self, progress=None) -> list[Intersection3D]:
@@ -715,7 +752,7 @@ class IntersectionPool:
             check = ManifoldCheck(*self.ring_args)
             out = []
             for k, job in enumerate(self._jobs):
-                out.append(check.intersect(*job))
+                out.append(check.intersect(*with_sections(job, self._sections)))
                 if progress is not None:
                     progress("3D intersections", k + 1, total)
             return out

@@ -4,7 +4,11 @@ Command line (after :data:`hdgear.child.BOOTSTRAP`, which keeps the current dire
 ``PARENT_PID LABEL``. Reads pickles from stdin one after another: first the ring,
 ``(bore, r_outer, width, tolerance)``, which it builds at once, then one job per pickle,
 ``(index, (theta, outline, wall, symmetric, teeth))``, each done as it arrives, until the end of
-the file. The parent may still be computing the later jobs while the first run here. It writes to
+the file; a job whose outline and wall are None has them made by the object of the last
+``("sections", obj)`` pickle (``obj.at(theta)``, such as :class:`hdgear.analysis.check.ConedSections`),
+and a ``("preload", [module, ...])`` pickle has those modules imported at once (the parent sends it
+right after the ring, so that the worker imports what the sections need while the parent prepares
+them). The parent may still be computing the later jobs while the first run here. It writes to
 the stdout it was given one frame per event, each an 8-byte little-endian length and a pickle:
 
 * ``("ready", seconds)`` once the ring is built;
@@ -19,6 +23,7 @@ parent handles Ctrl-C and kills its workers); the worker dies with its parent (s
 
 from __future__ import annotations
 
+import importlib
 import pickle
 import sys
 import time
@@ -33,18 +38,26 @@ def main(argv: list[str]) -> int:
         nonlocal index
         inbox = sys.stdin.buffer
         ring = pickle.load(inbox)
-        from .interference3d import ManifoldCheck
+        from .interference3d import ManifoldCheck, with_sections
         t = time.perf_counter()
         check = ManifoldCheck(*ring)
         send(("ready", time.perf_counter() - t))
+        sections = None
         while True:
             index = -1                                    # a failure to read the next job names no angle
             try:
                 index, job = pickle.load(inbox)
             except EOFError:                              # the parent has sent every job
                 break
+            if index == "sections":                       # what makes the sections of the jobs that follow
+                sections = job
+                continue
+            if index == "preload":
+                for name in job:
+                    importlib.import_module(name)
+                continue
             exit_if_orphaned(parent)
-            send(("result", index, check.intersect(*job)))
+            send(("result", index, check.intersect(*with_sections(job, sections))))
     return serve(argv, body, lambda err: ("error", index, err))
 
 
