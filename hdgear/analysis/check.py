@@ -403,8 +403,8 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
             pool.start(expected=len(states))
             if coned:
                 # the workers make each angle's coned sections themselves (ConedSections)
-                coned = ConedSections.of(solution, asm, against)
-                pool.set_sections(coned, len(coned.zs) * (len(states[0].outline) + len(states[0].inner_wall)))
+                maker = ConedSections.of(solution, asm, against)
+                pool.set_sections(maker, len(maker.zs) * (len(states[0].outline) + len(states[0].inner_wall)))
                 for state in states:
                     pool.submit(state.theta, None, None, half_turn_symmetric(state), asm.z_flex)
             else:
@@ -507,7 +507,8 @@ class ConedSections:
         base = relief.zs if relief is not None else Coning.of(solution.design).sections(solution.design.check.sections)
         zs = np.sort(np.r_[base, (base[1:] + base[:-1]) / 2.0])
         teeth = [None if relief is None else relief.tooth_at(float(z))[0] for z in zs]
-        bare = lambda s: None if s is None else replace(s, cache={})           # noqa: E731
+        # without their caches (the relief, outlines): what the sections need is made again from them
+        bare = lambda s: replace(s, cache={}) if isinstance(s, Solution) else s   # noqa: E731
         return cls(bare(solution), bare(against), zs, teeth, None if relief is None else relief.tip_span,
                    (asm.land_samples, asm._wall_samples), asm.sag)
 
@@ -517,24 +518,24 @@ class ConedSections:
         return state
 
     @property
-    def levels(self) -> list:
+    def levels(self) -> tuple[float, list]:
+        """(the diaphragm's plane z_p, [(z, the section's solution, its Assembly)]), made on first use."""
         if self._levels is None:
             from ..geometry.coning import Coning
             from .relief import section_solution
             coning = Coning.of(self.solution.design)
-            self._coning = coning
-            self._levels = []
+            levels = []
             for z, tooth in zip(self.zs, self.teeth):
                 sol_z = section_solution(self.solution, coning, z)
-                self._levels.append((z, sol_z, Assembly(sol_z, self.against, sag=self.sag, tooth_polygon=tooth,
-                                                        samples=self.samples, tip_span=self.tip_span)))
+                levels.append((z, sol_z, Assembly(sol_z, self.against, sag=self.sag, tooth_polygon=tooth,
+                                                  samples=self.samples, tip_span=self.tip_span)))
+            self._levels = (coning.pivot, levels)
         return self._levels
 
     def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The sections at wave-generator angle ``theta``: (outline (L, N, 3), wall (L, M, 3))."""
-        levels = self.levels
+        pivot, levels = self.levels
         r_m = self.solution.kinematics.r_m
-        pivot = self._coning.pivot
         outline = wall = None
         for level, (z, sol_z, az) in enumerate(levels):
             st = az.state(float(theta))
