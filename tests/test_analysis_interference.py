@@ -138,3 +138,29 @@ def test_forked_workers_give_the_same_result_as_one_process(solution):
     b = run_check(fs, angles=3, against=solution, workers=2, sections=False)
     assert [x.volume_3d for x in a.angles] == pytest.approx([x.volume_3d for x in b.angles], rel=1e-12)
     assert [x.depth_3d for x in a.angles] == [x.depth_3d for x in b.angles]
+
+
+def test_the_inradius_of_a_dense_lens_is_its_half_thickness_with_or_without_simplifying(monkeypatch):
+    """The 3D check's depth is twice the inradius of a slice, found by erosion; the slice is first
+    simplified (collinear vertices within SIMPLIFY × tolerance dropped). On a lens of two crossing
+    arcs, sampled as a ruled band's slice is (a vertex every 7 µm, every other one on a chord), the inradius must be half
+    the lens's thickness to the bisection's 0.1 %, and the same number without the simplification."""
+    import manifold3d as m3
+
+    from hdgear.mesh import interference3d as i3
+
+    R, d = 20.0, 0.02                                  # two circles of 20 mm, their centres 2R − d apart
+    half = np.arccos((R - d / 2.0) / R)
+    a = np.linspace(-half, half, int(2 * R * half / 0.014) + 1)
+    arc = np.stack([R * np.cos(a) - (R - d / 2.0), R * np.sin(a)], -1)
+    # a slice through ruled quads has a vertex where it crosses each quad's diagonal too: on the chord
+    arc = np.insert(arc, np.arange(1, len(arc)), 0.5 * (arc[1:] + arc[:-1]), axis=0)
+    lens = np.concatenate([arc, (-arc)[1:-1]])         # ccw: the right arc of the left circle, then its mirror
+    section = m3.CrossSection([lens])
+    assert section.num_vert() > 300
+    tol = 1e-3
+    got = i3.inradius(section, tol)
+    assert got == pytest.approx(d / 2.0, rel=2e-3)
+    monkeypatch.setattr(i3, "SIMPLIFY", 0.0)
+    assert abs(i3.inradius(section, tol) - got) <= 1e-3 * got
+    assert section.simplify(1e-4 * tol).num_vert() < section.num_vert()
