@@ -382,8 +382,9 @@ def test_the_reliefs_pruned_searches_give_what_measuring_every_pair_gives(coarse
     from hdgear.analysis.relief import STRIDE, _Swept
 
     sol, R = coarse_relief
-    for z in (float(R.zs[-1]), float(R.zs[2])):
-        sw = _Swept(R, section_solution(sol, R.coning, z), R.base, R.pieces)
+    default = relief_of(solve(default_design()))
+    for z, R in ((float(R.zs[-1]), R), (float(R.zs[2]), R), (float(default.zs[0]), default)):
+        sw = _Swept(R, section_solution(R.solution, R.coning, z), R.base, R.pieces)
         for P in (R.base, R.tooth_at(z)[0]):
             every = sw.all(P)                                     # (placements, points), every pair measured
             assert sw.smallest(P) == every.min()
@@ -397,3 +398,58 @@ def test_the_reliefs_pruned_searches_give_what_measuring_every_pair_gives(coarse
             assert np.array_equal(sw.nearest(P), want)
             lower, upper = sw.engine.bounds_near(sw._frames(np.arange(len(sw.O)), P).reshape(-1, 2), sw.bound)
             assert np.all(lower <= every.ravel()) and np.all(every.ravel() <= upper)
+
+
+def test_the_coned_sections_sent_to_the_workers_are_the_straightforward_ones(coarse_relief):
+    """:class:`ConedSections` crosses a pickle (as the 3D workers receive it: the solutions without their
+    caches) and makes each angle's sections: they must be, bit for bit, the ones built directly here,
+    each level the section's own assembled state with the relieved tooth there, and each point lifted
+    by h·w / (z_p − z)."""
+    import pickle
+
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.check import ConedSections, check_sag
+
+    sol, R = coarse_relief
+    asm = Assembly(sol, sag=check_sag(sol.design))
+    sent = pickle.loads(pickle.dumps(ConedSections.of(sol, asm)))
+    zs = np.sort(np.r_[R.zs, (R.zs[1:] + R.zs[:-1]) / 2.0])
+    assert sent.zs == list(zs)
+    for theta in (0.0, 0.021):
+        outline, wall = sent.at(theta)
+        for k, z in enumerate(zs):
+            sol_z = section_solution(sol, R.coning, float(z))
+            st = Assembly(sol_z, sag=asm.sag, tooth_polygon=R.tooth_at(float(z))[0], tip_span=R.tip_span,
+                          samples=(asm.land_samples, asm._wall_samples)).state(theta)
+            for P, got in ((st.outline, outline[k]), (st.inner_wall, wall[k])):
+                rho = sol_z.kinematics.curve.radius(np.arctan2(P[:, 1], P[:, 0]) - theta, order=0)[0]
+                lift = (np.hypot(P[:, 0], P[:, 1]) - rho) * (rho - sol.kinematics.r_m) / (R.coning.pivot - z)
+                assert np.array_equal(got[:, :2], P) and np.array_equal(got[:, 2], z + lift)
+
+
+def test_a_relieved_sections_clearance_is_every_vertexs_on_all_three_parts(coarse_relief):
+    """The relieved section's clearance skips the vertices whose grid bound shows they cannot be their part's
+    smallest: the left flank, tip land and right flank of every tooth, in mesh or not, must have the
+    numbers measuring every vertex gives (:meth:`ClearanceEngine.signed_distance_near`, then each part's
+    smallest)."""
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.clearance import ClearanceEngine
+
+    sol, R = coarse_relief
+    z = float(R.zs[-1])
+    asm = Assembly(section_solution(sol, R.coning, z), sol, sag=R.sag, tooth_polygon=R.tooth_at(z)[0],
+                   tip_span=R.tip_span)
+    engine = ClearanceEngine(asm, 0.01)
+    a, b = asm.tip_span
+    for theta in (0.0, 0.3 * 2 * np.pi / sol.design.gear.z_circ):
+        state = asm.state(theta)
+        c = engine._evaluate(state)
+        alpha = state.space * asm.pitch_circ
+        ca, sa = np.cos(alpha)[:, None], np.sin(alpha)[:, None]
+        T = state.teeth
+        P = np.stack([ca * T[..., 0] + sa * T[..., 1], -sa * T[..., 0] + ca * T[..., 1]], -1)
+        every = engine.signed_distance_near(P.reshape(-1, 2), engine.mesh_gap).reshape(P.shape[:2])
+        assert (every < engine.mesh_gap).any() and (every.min(axis=1) > engine.mesh_gap).any()
+        assert np.array_equal(c.left, every[:, :a + 1].min(axis=1))
+        assert np.array_equal(c.right, every[:, b:].min(axis=1))
+        assert np.array_equal(c.tip, every[:, a + 1:b].min(axis=1, initial=np.inf))

@@ -404,7 +404,7 @@ def run_check(solution: Solution, angles: int | None = None, against: Solution |
             if coned:
                 # the workers make each angle's coned sections themselves (ConedSections)
                 maker = ConedSections.of(solution, asm, against)
-                pool.set_sections(maker, len(maker.zs) * (len(states[0].outline) + len(states[0].inner_wall)))
+                pool.set_sections(maker, maker.vertices)
                 for state in states:
                     pool.submit(state.theta, None, None, half_turn_symmetric(state), asm.z_flex)
             else:
@@ -531,6 +531,13 @@ class ConedSections:
                                                   samples=self.samples, tip_span=self.tip_span)))
             self._levels = (coning.pivot, levels)
         return self._levels
+
+    @property
+    def vertices(self) -> int:
+        """L·(N + M): the points of one angle's sections (for the 3D workers' time bound). A relieved
+        tooth has more points than the tooth form's (the arcs the relief reaches are sampled finer)."""
+        st = self.levels[1][0][2].state(0.0)
+        return len(self.zs) * (len(st.outline) + len(st.inner_wall))
 
     def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The sections at wave-generator angle ``theta``: (outline (L, N, 3), wall (L, M, 3))."""

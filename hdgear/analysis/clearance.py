@@ -70,6 +70,8 @@ from .assembly import Assembly, AssembledState
 #: GRID_NODES nodes: then the step grows so that it does not (the grid's area grows with the module squared).
 GRID_STEP = 0.01
 GRID_NODES = 40_000
+#: mm: :meth:`ClearanceEngine.bounds_near` widens a searched point's bounds by this, for round-off.
+BOUND_SLACK = 1e-12
 
 __all__ = ["ToothClearance", "ClearanceEngine"]
 
@@ -267,8 +269,12 @@ class ClearanceEngine:
         e = Q - (lo + ij * step)
         g = grid[ij[:, 0], ij[:, 1]]
         r = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
-        lower[near] = np.where(inside, g - r, -np.inf)
-        upper[near] = np.where(inside, np.where(g - r > bound, g - r, g + r), np.inf)
+        # a searched point's distance lies within the step of its node's, but both are rounded: the
+        # bounds of a searched point are widened by BOUND_SLACK (a measured pair has come 8e-16 under
+        # the unwidened lower bound); a bound returned as the value is that value, bit for bit
+        skip = g - r > bound
+        lower[near] = np.where(inside, np.where(skip, g - r, g - r - BOUND_SLACK), -np.inf)
+        upper[near] = np.where(inside, np.where(skip, g - r, g + r + BOUND_SLACK), np.inf)
         return lower, upper
 
     @cached_property

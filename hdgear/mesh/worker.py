@@ -24,6 +24,7 @@ parent handles Ctrl-C and kills its workers); the worker dies with its parent (s
 from __future__ import annotations
 
 import importlib
+import math
 import pickle
 import sys
 import time
@@ -49,15 +50,21 @@ def main(argv: list[str]) -> int:
                 index, job = pickle.load(inbox)
             except EOFError:                              # the parent has sent every job
                 break
-            if index == "sections":                       # what makes the sections of the jobs that follow
-                sections = job
-                continue
-            if index == "preload":
-                for name in job:
-                    importlib.import_module(name)
+            if index in ("sections", "preload"):
+                kind, index = index, -1                   # a failure here names no angle either
+                if kind == "sections":                    # what makes the sections of the jobs that follow
+                    sections = job
+                else:
+                    for name in job:
+                        importlib.import_module(name)
                 continue
             exit_if_orphaned(parent)
-            send(("result", index, check.intersect(*with_sections(job, sections))))
+            try:
+                job = with_sections(job, sections)
+            except Exception as err:                      # noqa: BLE001 - sent to the parent, with the angle
+                err.add_note(f"(making the coned sections at θ = {math.degrees(job[0]):.4f}°)")
+                raise
+            send(("result", index, check.intersect(*job)))
     return serve(argv, body, lambda err: ("error", index, err))
 
 
