@@ -161,6 +161,13 @@ def test_the_inradius_of_a_dense_lens_is_its_half_thickness_with_or_without_simp
     tol = 1e-3
     got = i3.inradius(section, tol)
     assert got == pytest.approx(d / 2.0, rel=2e-3)
+    assert section.simplify(i3.SIMPLIFY * tol).num_vert() < section.num_vert()
     monkeypatch.setattr(i3, "SIMPLIFY", 0.0)
     assert abs(i3.inradius(section, tol) - got) <= 1e-3 * got
-    assert section.simplify(1e-4 * tol).num_vert() < section.num_vert()
+    monkeypatch.setattr(i3, "SIMPLIFY", 0.3)            # far too coarse: the simplification is applied
+    assert abs(i3.inradius(section, tol) - got) > 1e-3 * got
+    # a slit hole thinner than the simplification's area bound would be filled: that slice is measured as it is
+    square = m3.CrossSection.square((1.0, 1.0), center=True) - m3.CrossSection.square((0.6, 5e-8), center=True)
+    monkeypatch.setattr(i3, "SIMPLIFY", 1e-4)
+    assert square.num_contour() == 2 and square.simplify(1e-4 * tol).num_contour() == 1
+    assert i3.inradius(square, tol) < 0.26

@@ -417,6 +417,7 @@ def test_the_coned_sections_sent_to_the_workers_are_the_straightforward_ones(coa
     assert sent.zs == list(zs)
     for theta in (0.0, 0.021):
         outline, wall = sent.at(theta)
+        assert sent.vertices == outline.shape[0] * (outline.shape[1] + wall.shape[1])    # the time bound's count
         for k, z in enumerate(zs):
             sol_z = section_solution(sol, R.coning, float(z))
             st = Assembly(sol_z, sag=asm.sag, tooth_polygon=R.tooth_at(float(z))[0], tip_span=R.tip_span,

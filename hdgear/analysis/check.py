@@ -490,8 +490,10 @@ class ConedSections:
     numbers by the same code, so that this process does the 2D work meanwhile.
     """
 
-    def __init__(self, solution: Solution, against: Solution | None, zs, teeth, tip_span, samples, sag: float):
+    def __init__(self, solution: Solution, against: Solution | None, zs, teeth, tip_span, samples, sag: float,
+                 vertices: int = 0):
         self.solution, self.against = solution, against
+        self.vertices = int(vertices)
         self.zs = [float(z) for z in zs]
         self.teeth = teeth
         self.tip_span = tip_span
@@ -501,7 +503,7 @@ class ConedSections:
 
     @classmethod
     def of(cls, solution: Solution, asm: Assembly, against: Solution | None = None) -> "ConedSections":
-        from .relief import relief_of
+        from .relief import relief_of, section_solution
         from ..geometry.coning import Coning
         relief = relief_of(solution)
         base = relief.zs if relief is not None else Coning.of(solution.design).sections(solution.design.check.sections)
@@ -509,8 +511,14 @@ class ConedSections:
         teeth = [None if relief is None else relief.tooth_at(float(z))[0] for z in zs]
         # without their caches (the relief, outlines): what the sections need is made again from them
         bare = lambda s: replace(s, cache={}) if isinstance(s, Solution) else s   # noqa: E731
-        return cls(bare(solution), bare(against), zs, teeth, None if relief is None else relief.tip_span,
-                   (asm.land_samples, asm._wall_samples), asm.sag)
+        tip_span = None if relief is None else relief.tip_span
+        samples = (asm.land_samples, asm._wall_samples)
+        # L·(N + M), the points of one angle's sections (for the 3D workers' time bound): a relieved tooth
+        # has more points than the tooth form's (the arcs the relief reaches are sampled finer)
+        first = Assembly(section_solution(solution, Coning.of(solution.design), float(zs[0])), against,
+                         sag=asm.sag, tooth_polygon=teeth[0], samples=samples, tip_span=tip_span).state(0.0)
+        return cls(bare(solution), bare(against), zs, teeth, tip_span, samples, asm.sag,
+                   len(zs) * (len(first.outline) + len(first.inner_wall)))
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -531,13 +539,6 @@ class ConedSections:
                                                   samples=self.samples, tip_span=self.tip_span)))
             self._levels = (coning.pivot, levels)
         return self._levels
-
-    @property
-    def vertices(self) -> int:
-        """L·(N + M): the points of one angle's sections (for the 3D workers' time bound). A relieved
-        tooth has more points than the tooth form's (the arcs the relief reaches are sampled finer)."""
-        st = self.levels[1][0][2].state(0.0)
-        return len(self.zs) * (len(st.outline) + len(st.inner_wall))
 
     def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The sections at wave-generator angle ``theta``: (outline (L, N, 3), wall (L, M, 3))."""

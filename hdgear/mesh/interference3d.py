@@ -529,10 +529,13 @@ def _levels(z: np.ndarray) -> list[float]:
     return sorted(set(inner.tolist()) | set(((mid[1:] + mid[:-1]) / 2.0).tolist()))
 
 
-#: :func:`inradius` first drops the slice's vertices within this fraction of the tolerance of the line
-#: through their neighbours (0.1 nm at the default 1 µm): the slices of a ruled band cut through
-#: thousands of nearly collinear triangle edges, and each erosion costs in proportion to the vertices.
-#: The result moves by at most that distance, a tenth of the bisection's finest step.
+#: :func:`inradius` first simplifies the slice (manifold3d: the vertices within this fraction of the
+#: tolerance of the line through their neighbours dropped, 0.1 nm at the default 1 µm): the slices of a
+#: ruled band cut through thousands of nearly collinear triangle edges, and each erosion costs in
+#: proportion to the vertices. The boundary moves by about that distance (up to 1.2 times it, measured),
+#: a tenth of the bisection's finest step; the result can still move by one final step where a
+#: comparison lands that close. manifold3d's simplify also drops contours of less area than that
+#: distance times their size, so a slice whose contour count it changes is measured unsimplified.
 SIMPLIFY = 1e-4
 
 
@@ -540,7 +543,9 @@ def inradius(section: m3.CrossSection, tolerance: float) -> float:
     """Largest r for which eroding ``section`` by r leaves area (bisection to 0.1 % or tolerance/1000)."""
     if section.is_empty() or section.area() <= 0.0:
         return 0.0
-    section = section.simplify(SIMPLIFY * tolerance)
+    simple = section.simplify(SIMPLIFY * tolerance)
+    if simple.num_contour() == section.num_contour():    # else it filled a slit or dropped a sliver
+        section = simple
     lo, hi = 0.0, None
     r = tolerance / 2.0
     # bracket: grow until the erosion empties the section

@@ -24,7 +24,6 @@ parent handles Ctrl-C and kills its workers); the worker dies with its parent (s
 from __future__ import annotations
 
 import importlib
-import math
 import pickle
 import sys
 import time
@@ -59,12 +58,7 @@ def main(argv: list[str]) -> int:
                         importlib.import_module(name)
                 continue
             exit_if_orphaned(parent)
-            try:
-                job = with_sections(job, sections)
-            except Exception as err:                      # noqa: BLE001 - sent to the parent, with the angle
-                err.add_note(f"(making the coned sections at θ = {math.degrees(job[0]):.4f}°)")
-                raise
-            send(("result", index, check.intersect(*job)))
+            send(("result", index, check.intersect(*with_sections(job, sections))))
     return serve(argv, body, lambda err: ("error", index, err))
 
 
