@@ -490,10 +490,9 @@ class ConedSections:
     numbers by the same code, so that this process does the 2D work meanwhile.
     """
 
-    def __init__(self, solution: Solution, against: Solution | None, zs, teeth, tip_span, samples, sag: float,
-                 vertices: int = 0):
+    def __init__(self, solution: Solution, against: Solution | None, zs, teeth, tip_span, samples, sag: float):
         self.solution, self.against = solution, against
-        self.vertices = int(vertices)
+        self.vertices = 0                        # the points of one angle's sections (set by of())
         self.zs = [float(z) for z in zs]
         self.teeth = teeth
         self.tip_span = tip_span
@@ -503,7 +502,7 @@ class ConedSections:
 
     @classmethod
     def of(cls, solution: Solution, asm: Assembly, against: Solution | None = None) -> "ConedSections":
-        from .relief import relief_of, section_solution
+        from .relief import relief_of
         from ..geometry.coning import Coning
         relief = relief_of(solution)
         base = relief.zs if relief is not None else Coning.of(solution.design).sections(solution.design.check.sections)
@@ -513,12 +512,13 @@ class ConedSections:
         bare = lambda s: replace(s, cache={}) if isinstance(s, Solution) else s   # noqa: E731
         tip_span = None if relief is None else relief.tip_span
         samples = (asm.land_samples, asm._wall_samples)
+        made = cls(bare(solution), bare(against), zs, teeth, tip_span, samples, asm.sag)
         # L·(N + M), the points of one angle's sections (for the 3D workers' time bound): a relieved tooth
-        # has more points than the tooth form's (the arcs the relief reaches are sampled finer)
-        first = Assembly(section_solution(solution, Coning.of(solution.design), float(zs[0])), against,
-                         sag=asm.sag, tooth_polygon=teeth[0], samples=samples, tip_span=tip_span).state(0.0)
-        return cls(bare(solution), bare(against), zs, teeth, tip_span, samples, asm.sag,
-                   len(zs) * (len(first.outline) + len(first.inner_wall)))
+        # has more points than the tooth form's (the arcs the relief reaches are sampled finer); counted
+        # on the first level built from the caller's solution, whose caches are not pickled
+        first = made._level(solution, Coning.of(solution.design), made.zs[0], teeth[0])[1].state(0.0)
+        made.vertices = len(zs) * (len(first.outline) + len(first.inner_wall))
+        return made
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -530,15 +530,17 @@ class ConedSections:
         """(the diaphragm's plane z_p, [(z, the section's solution, its Assembly)]), made on first use."""
         if self._levels is None:
             from ..geometry.coning import Coning
-            from .relief import section_solution
             coning = Coning.of(self.solution.design)
-            levels = []
-            for z, tooth in zip(self.zs, self.teeth):
-                sol_z = section_solution(self.solution, coning, z)
-                levels.append((z, sol_z, Assembly(sol_z, self.against, sag=self.sag, tooth_polygon=tooth,
-                                                  samples=self.samples, tip_span=self.tip_span)))
+            levels = [(z,) + self._level(self.solution, coning, z, tooth) for z, tooth in zip(self.zs, self.teeth)]
             self._levels = (coning.pivot, levels)
         return self._levels
+
+    def _level(self, solution: Solution, coning, z: float, tooth) -> tuple[Solution, Assembly]:
+        """The section at ``z`` of ``solution``, and its Assembly with the relieved ``tooth`` there."""
+        from .relief import section_solution
+        sol_z = section_solution(solution, coning, z)
+        return sol_z, Assembly(sol_z, self.against, sag=self.sag, tooth_polygon=tooth, samples=self.samples,
+                               tip_span=self.tip_span)
 
     def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The sections at wave-generator angle ``theta``: (outline (L, N, 3), wall (L, M, 3))."""

@@ -228,40 +228,30 @@ class ClearanceEngine:
         tip circle (or outside it); for the others their depth inside that circle less the sag (the
         polygon's chords dip by it), a lower bound on their distance above ``bound``: the circular
         spline has no material inside its tip circle."""
-        below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag
-        near = below < bound
-        out = below.copy()
-        Q = P[near]
-        if len(Q) == 0:
+        out, near, g, r, inside = self._cheap_bounds(P, bound)
+        if g is None:
             return out
-        # a second lower bound, from the grid of exact distances: the signed distance changes by no more
-        # than the step from a grid node to the point (it is 1-Lipschitz), so a node's distance less that
-        # step is one; a point whose bound is above ``bound`` needs no search (about half of them)
-        lo, step, shape, grid = self._grid
-        ij = np.rint((Q - lo) / step).astype(int)
-        inside = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
-        ij = np.clip(ij, 0, shape - 1)
-        e = Q - (lo + ij * step)
-        lower = grid[ij[:, 0], ij[:, 1]] - np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+        # a point whose grid bound is above ``bound`` needs no search (about half of them)
+        lower = g - r
         skip = inside & (lower > bound)
         value = lower.copy()
-        value[~skip] = self.signed_distance_to_cs(Q[~skip])
+        value[~skip] = self.signed_distance_to_cs(P[near][~skip])
         out[near] = value
         return out
 
-    def bounds_near(self, P: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper): bounds, per point, of what :meth:`signed_distance_near` ``(P, bound)`` returns,
-        from its cheap parts alone (no nearest-vertex search). Where it returns a bound itself (a point
-        deep inside the tip circle, or one the grid puts beyond ``bound``) both are that value; a point
-        it searches gets the grid's bounds, the node's distance less and plus the step to it (the
-        distance is 1-Lipschitz); a point off the grid gets (−inf, inf). A search for the smallest
-        distance under some v can skip the points whose lower bound exceeds v."""
+    def _cheap_bounds(self, P: np.ndarray, bound: float):
+        """What :meth:`signed_distance_near` ``(P, bound)`` knows before any search: (every point's depth
+        inside the tip circle less the sag, a fresh array; the mask ``near`` of the points less than
+        ``bound`` deep; for those, the distance at the nearest grid node, the step from it to the point,
+        and whether the point lies on the grid), the last three None when no point is near. The grid
+        holds exact distances, and the signed distance changes by no more than the step from a node to
+        the point (it is 1-Lipschitz): the node's distance less the step is a lower bound, plus it an
+        upper one."""
         below = self.asm.r_add - np.hypot(P[:, 0], P[:, 1]) - self.asm.sag
         near = below < bound
-        lower, upper = below.copy(), below.copy()
         Q = P[near]
         if len(Q) == 0:
-            return lower, upper
+            return below, near, None, None, None
         lo, step, shape, grid = self._grid
         ij = np.rint((Q - lo) / step).astype(int)
         inside = (ij >= 0).all(axis=1) & (ij < shape).all(axis=1)
@@ -269,12 +259,25 @@ class ClearanceEngine:
         e = Q - (lo + ij * step)
         g = grid[ij[:, 0], ij[:, 1]]
         r = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+        return below, near, g, r, inside
+
+    def bounds_near(self, P: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper): bounds, per point, of what :meth:`signed_distance_near` ``(P, bound)`` returns,
+        from its cheap parts alone (no nearest-vertex search). Where it returns a bound itself (a point
+        deep inside the tip circle, or one the grid puts beyond ``bound``) both are that value; a point
+        it searches gets the grid's bounds; a point off the grid gets (−inf, inf). A search for the
+        smallest distance under some v can skip the points whose lower bound exceeds v."""
+        lower, near, g, r, inside = self._cheap_bounds(P, bound)
+        upper = lower.copy()
+        if g is None:
+            return lower, upper
+        g_lo, g_hi = g - r, g + r
         # a searched point's distance lies within the step of its node's, but both are rounded: the
         # bounds of a searched point are widened by BOUND_SLACK (a measured pair has come 8e-16 under
         # the unwidened lower bound); a bound returned as the value is that value, bit for bit
-        skip = g - r > bound
-        lower[near] = np.where(inside, np.where(skip, g - r, g - r - BOUND_SLACK), -np.inf)
-        upper[near] = np.where(inside, np.where(skip, g - r, g + r + BOUND_SLACK), np.inf)
+        skip = g_lo > bound
+        lower[near] = np.where(inside, np.where(skip, g_lo, g_lo - BOUND_SLACK), -np.inf)
+        upper[near] = np.where(inside, np.where(skip, g_lo, g_hi + BOUND_SLACK), np.inf)
         return lower, upper
 
     @cached_property

@@ -371,12 +371,17 @@ class _Swept:
         self.O = np.concatenate(Os)[order]
         self.n = np.concatenate(ns)[order]
 
+    @staticmethod
+    def _placed(O, n, P) -> np.ndarray:
+        """The tooth points P placed at the placements (O, n), broadcast together: (..., 2)."""
+        t = np.stack([-n[..., 1], n[..., 0]], -1)
+        return O + P[..., 0, None] * t + P[..., 1, None] * n
+
     def _at(self, O, n, P) -> np.ndarray:
         """Signed distance of the tooth points P at the placements (O, n); beyond :attr:`bound` a lower
         bound (:meth:`ClearanceEngine.signed_distance_near`): the relief and its clearances need exact
         values only below the allowance, far under the bound."""
-        t = np.stack([-n[..., 1], n[..., 0]], -1)
-        G = (O + P[..., 0, None] * t + P[..., 1, None] * n).reshape(-1, 2)
+        G = self._placed(O, n, P).reshape(-1, 2)
         return self.engine.signed_distance_near(G, self.bound).reshape(np.broadcast_shapes(O.shape, P.shape)[:-1])
 
     def all(self, P: np.ndarray, k: np.ndarray | None = None) -> np.ndarray:
@@ -391,9 +396,7 @@ class _Swept:
 
     def _frames(self, k: np.ndarray, P: np.ndarray) -> np.ndarray:
         """The tooth points P (K, 2) placed at placements ``k`` (any shape): shape k.shape + (K, 2)."""
-        O, n = self.O[k][..., None, :], self.n[k][..., None, :]
-        t = np.stack([-n[..., 1], n[..., 0]], -1)
-        return O + P[..., 0, None] * t + P[..., 1, None] * n
+        return self._placed(self.O[k][..., None, :], self.n[k][..., None, :], P)
 
     def _measured(self, G: np.ndarray, need: np.ndarray, lower: np.ndarray) -> np.ndarray:
         """The signed distances of the placed points G where ``need``, their lower bounds elsewhere."""
@@ -434,9 +437,7 @@ class _Swept:
         near = (best[:, None, :] + np.arange(-STRIDE, STRIDE + 1)[None, :, None]).reshape(-1, len(P))
         near = np.clip(near, 0, len(self.O) - 1)
         so_far = D.min(axis=0)
-        O, n = self.O[near], self.n[near]
-        t = np.stack([-n[..., 1], n[..., 0]], -1)
-        G = O + P[None, :, 0, None] * t + P[None, :, 1, None] * n                 # (near, points, 2)
+        G = self._placed(self.O[near], self.n[near], P)                          # (near, points, 2)
         lower, _ = (b.reshape(G.shape[:2]) for b in self.engine.bounds_near(G.reshape(-1, 2), self.bound))
         return np.minimum(so_far, self._measured(G, lower <= so_far[None], lower).min(axis=0))
 
