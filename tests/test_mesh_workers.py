@@ -564,3 +564,36 @@ def test_workers_that_make_the_coned_sections_find_what_sections_made_here_find(
         assert (a.theta, a.volume, a.depth, a.pieces) == (b.theta, b.volume, b.depth, b.pieces)
     with pytest.raises(RuntimeError, match="set_sections"):
         IntersectionPool(ring, workers=0).submit(0.0, None, None)
+
+
+def test_a_worker_making_the_coned_sections_imports_no_scipy(tmp_path):
+    """The 3D check's workers import :mod:`hdgear.analysis.check` to make a cup's coned sections, and
+    nothing on that path uses scipy, whose interpolate, spatial and special modules cost a worker
+    0.6 s of its CPU to import (more than a second angle's intersection): a module-level scipy import
+    brought back into that chain fails here. The worker's whole path runs in a fresh process."""
+    import pickle
+
+    from conftest import COARSE
+
+    from hdgear.analysis.assembly import Assembly
+    from hdgear.analysis.check import ConedSections, check_sag
+    from hdgear.analysis.interference2d import Overlap2D
+
+    sol = solve(default_design().with_changes(**COARSE))
+    d = sol.design
+    asm = Assembly(sol, sag=check_sag(d))
+    ring = (asm.cs_outline, Overlap2D(asm, d.check.interference_tol).r_out,
+            d.resolved_values()["flexspline"]["width"], d.check.interference_tol)
+    (tmp_path / "job.pkl").write_bytes(pickle.dumps((ring, ConedSections.of(sol, asm), asm.z_flex)))
+    script = textwrap.dedent("""
+        import pickle, sys
+        import hdgear.mesh.worker, hdgear.analysis.check
+        from hdgear.mesh.interference3d import ManifoldCheck
+        ring, sections, teeth = pickle.loads(open(sys.argv[1], "rb").read())
+        outline, wall = sections.at(0.0)
+        result = ManifoldCheck(*ring).intersect(0.0, outline, wall, True, teeth)
+        print(result.triangles > 0, sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))
+    """)
+    out = subprocess.run([sys.executable, "-c", script, str(tmp_path / "job.pkl")], capture_output=True,
+                         text=True, check=True).stdout.split(maxsplit=1)
+    assert out == ["True", "[]\n"]

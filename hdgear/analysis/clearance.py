@@ -58,12 +58,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..geometry.tooth import is_convex
 from .assembly import Assembly, AssembledState
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 #: Spacing of the grid of exact distances that gives :meth:`ClearanceEngine.signed_distance_near` its
 #: lower bounds, mm (a point's bound is at most the step/√2 below its distance), unless that makes more than
@@ -180,6 +183,7 @@ class ClearanceEngine:
 
     @cached_property
     def _tree(self) -> cKDTree:
+        from scipy.spatial import cKDTree     # here: the 3D check's workers import this module, never use it
         return cKDTree(self._polyline)
 
     @cached_property

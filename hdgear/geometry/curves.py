@@ -39,10 +39,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-from scipy.interpolate import BSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import BSpline
 
 __all__ = ["Curve", "Line", "Arc", "EllipseArc", "Involute", "Spline", "Samples", "chain",
            "rotation", "place"]
@@ -530,6 +532,9 @@ class Spline(Curve):
 
     @cached_property
     def spline(self) -> BSpline:
+        # imported here: scipy.interpolate costs 0.3-0.6 s to import, which the 3D check's workers
+        # (which import this module and never evaluate a spline) would pay each
+        from scipy.interpolate import BSpline
         return BSpline(self.knots, self.poles, self.degree)
 
     def _eval(self, u):
