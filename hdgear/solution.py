@@ -44,7 +44,8 @@ class Solution:
         Callers treat the value as read-only.
         """
         if key not in self.cache:
-            self.cache[key] = make()
+            # two threads (the relief's sections) may both make it: every caller gets the first one kept
+            return self.cache.setdefault(key, make())
         return self.cache[key]
 
     # ------------------------------------------------------------------ outlines

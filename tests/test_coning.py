@@ -226,6 +226,37 @@ def test_the_relief_depth_is_the_swept_depth_plus_the_allowance(straight_cup):
     assert far.depth < -far.unrelieved_clearance + far.allowance + 0.005
 
 
+def test_the_sections_made_on_threads_are_the_ones_made_one_at_a_time(coarse_relief, monkeypatch):
+    """The relief's sections are made two at a time on threads: each must be, bit for bit, what one
+    thread alone makes, and a failing section must raise for the first z, in order, that fails."""
+    from hdgear.analysis import relief as RL
+    sol, R = coarse_relief
+    monkeypatch.setattr(RL, "SECTION_THREADS", 1)
+    alone = Relief(sol).sections
+    monkeypatch.setattr(RL, "SECTION_THREADS", 2)
+    from hdgear.child import usable_cores
+    if usable_cores() < 2:
+        pytest.skip("one core: no threads")
+    fresh = Relief(sol)
+    made = fresh.sections
+    assert [s.z for s in made] == [s.z for s in alone] == list(R.zs)
+    for a, b in zip(alone, made):
+        assert np.array_equal(a.points, b.points) and np.array_equal(a.relief, b.relief)
+        assert (a.clearance, a.unrelieved_clearance) == (b.clearance, b.unrelieved_clearance)
+
+    real = RL.Relief._section
+
+    def failing(self, z, *rest):
+        if z > 1.0:
+            raise DesignError("flexspline.coning", "relief", f"made to fail at z = {z:g}")
+        return real(self, z, *rest)
+    failing_relief = Relief(sol)
+    failing_relief._layout                     # its trial section is made before the threads start
+    monkeypatch.setattr(RL.Relief, "_section", failing)
+    with pytest.raises(DesignError, match="at z = 1.75"):
+        failing_relief.sections
+
+
 def test_between_sections_the_relief_follows_its_neighbours(coarse_relief):
     sol, R = coarse_relief
     P, (depth, allowance) = R.tooth_at(2.625)
