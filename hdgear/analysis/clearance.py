@@ -56,6 +56,7 @@ circular spline's tip circle and the gap on at least one of its flanks is below
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -134,6 +135,7 @@ class ToothClearance:
 
 #: The distance grids made in this process, by window (:meth:`ClearanceEngine._grid`), the oldest dropped first.
 _GRIDS: dict = {}
+_GRIDS_LOCK = threading.Lock()
 _GRIDS_KEPT = 4
 
 
@@ -298,9 +300,10 @@ class ClearanceEngine:
             for a in grid:
                 if isinstance(a, np.ndarray):
                     a.flags.writeable = False              # shared by every engine of this window
-            if len(_GRIDS) >= _GRIDS_KEPT:
-                _GRIDS.pop(next(iter(_GRIDS)))
-            _GRIDS[key] = grid
+            with _GRIDS_LOCK:                               # the relief's sections run on threads
+                if key not in _GRIDS and len(_GRIDS) >= _GRIDS_KEPT:
+                    _GRIDS.pop(next(iter(_GRIDS)))
+                grid = _GRIDS.setdefault(key, grid)
         return grid
 
     def _make_grid(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
