@@ -244,10 +244,17 @@ def test_the_sections_made_on_threads_are_the_ones_made_one_at_a_time(coarse_rel
         assert np.array_equal(a.points, b.points) and np.array_equal(a.relief, b.relief)
         assert (a.clearance, a.unrelieved_clearance) == (b.clearance, b.unrelieved_clearance)
 
+    import threading
+    import time
     real = RL.Relief._section
+    ran_on = set()
 
     def failing(self, z, *rest):
-        if z > 1.0:
+        ran_on.add(threading.current_thread().name.split("_")[0])
+        if z == 1.75:                          # the first to fail in z, the last to fail in time
+            time.sleep(0.5)
+            raise DesignError("flexspline.coning", "relief", f"made to fail at z = {z:g}")
+        if z > 1.75:
             raise DesignError("flexspline.coning", "relief", f"made to fail at z = {z:g}")
         return real(self, z, *rest)
     failing_relief = Relief(sol)
@@ -255,6 +262,7 @@ def test_the_sections_made_on_threads_are_the_ones_made_one_at_a_time(coarse_rel
     monkeypatch.setattr(RL.Relief, "_section", failing)
     with pytest.raises(DesignError, match="at z = 1.75"):
         failing_relief.sections
+    assert ran_on == {"hdgear-relief"}         # every section on the pool's threads
 
 
 def test_between_sections_the_relief_follows_its_neighbours(coarse_relief):
@@ -278,50 +286,6 @@ def test_the_relieved_cup_passes_in_every_section_and_in_3d(coarse_relief):
     for s in r.sections[1:]:
         assert s.max_penetration < r.tolerance and s.relief_depth > 0
     assert r.interference_3d is False and r.to_json()["teeth_only_3d"] == []
-
-
-def test_the_3d_mesh_leaves_out_only_the_sections_its_ruled_faces_pass_through(coarse_relief):
-    """A coned band's mesh keeps the first and last sections and every one that the ruled faces between
-    the kept sections on either side would miss by more than the axial sag: each point of a section left
-    out lies within it of the line between its positions in those two, at its own height. The relieved
-    coarse cup (module 1) departs from its ruled faces by 43–63 nm at the midway sections: the check's
-    sag (AXIAL_SAG × tolerance, 12.5 nm) keeps them all, a sag of 100 nm leaves them out, and then one
-    of them bent by twice that sag at a single point is kept."""
-    from hdgear.analysis.assembly import Assembly
-    from hdgear.analysis.check import ConedSections, check_sag
-    from hdgear.mesh.interference3d import AXIAL_SAG, ruled_sections
-
-    sol, R = coarse_relief
-    sections = ConedSections.of(sol, Assembly(sol, sag=check_sag(sol.design)))
-    outline, wall = sections.at(0.0)
-    L = outline.shape[0]
-    assert ruled_sections(outline, wall, AXIAL_SAG * sol.design.check.interference_tol) == list(range(L))
-    sag = 1e-4
-    kept = ruled_sections(outline, wall, sag)
-    dropped = sorted(set(range(L)) - set(kept))
-    assert kept[0] == 0 and kept[-1] == L - 1 and dropped
-    assert set(np.searchsorted(sections.zs, R.zs)) <= set(kept)      # the relief's own sections stay
-
-    def within_sag(contours, kept):
-        for j in sorted(set(range(L)) - set(kept)):
-            a, b = max(k for k in kept if k < j), min(k for k in kept if k > j)
-            for P in contours:
-                t = (P[j, :, 2] - P[a, :, 2]) / (P[b, :, 2] - P[a, :, 2])
-                on_line = P[a] + t[:, None] * (P[b] - P[a])
-                assert np.abs(on_line[:, 2] - P[j, :, 2]).max() < 1e-12
-                assert np.linalg.norm(on_line - P[j], axis=1).max() <= sag
-    within_sag((outline, wall), kept)
-    # the wall alone bends evenly along the axis: several sections in a row are left out, each within
-    # the sag of the line between the two kept around the run, not only of its neighbours' line
-    alone = ruled_sections(wall, wall, sag)
-    assert 2 < len(alone) < L and max(np.diff(alone)) > 2
-    within_sag((wall,), alone)
-    bent = outline.copy()
-    bent[dropped[0], 7, :2] += 2.0 * sag * bent[dropped[0], 7, :2] / np.linalg.norm(bent[dropped[0], 7, :2])
-    assert dropped[0] in ruled_sections(bent, wall, sag)
-    bent_wall = wall.copy()
-    bent_wall[dropped[-1], 3, 0] += 2.0 * sag
-    assert dropped[-1] in ruled_sections(outline, bent_wall, sag)
 
 
 def test_the_3d_check_finds_a_straight_cups_interference_with_its_axial_extent():

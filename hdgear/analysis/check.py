@@ -480,8 +480,7 @@ class ConedSections:
     """The deformed transverse sections of a cup's toothed rim for the 3D check, at any angle.
 
     Sections at the relief's sections (coning relief) or the check's (coning none), and midway between
-    neighbours (the 3D mesh leaves out those its ruled faces pass within the axial sag of:
-    :func:`~hdgear.mesh.interference3d.ruled_sections`); each is the 2D assembled state at that section's deformation (the relieved tooth
+    neighbours; each is the 2D assembled state at that section's deformation (the relieved tooth
     there), with the points of the design section's state (:class:`Assembly` ``samples``), and each
     point lifted along the axis by the teeth's lean: a point h above the neutral layer, where the
     radial deformation is w and falls to 0 at the diaphragm's plane z_p, moves by h·w / (z_p − z).

@@ -145,6 +145,7 @@ class Relief:
         self.clearance = float(d.relief_clearance)
         self.zs = np.asarray(self.coning.sections(d.flexspline.relief_sections, "flexspline.relief_sections") if zs is None else zs, float)
         self.mesh_gap = float(d.check.mesh_gap)
+        self._sections = None
 
     # ------------------------------------------------------------------ the unrelieved tooth
     @cached_property
@@ -227,27 +228,43 @@ class Relief:
         return 0.0 if far <= 0.0 else self.clearance * abs(z - c.design_z) / far
 
     # ------------------------------------------------------------------ sections
-    @cached_property
+    @property
     def sections(self) -> list[RelievedSection]:
-        """The relieved sections at :attr:`zs`, made two at a time on threads.
+        """The relieved sections at :attr:`zs`, made on first use, two at a time on threads.
 
         Each section is independent of the others and much of its time is spent in numpy and shapely
         with the GIL released, so two threads make the five of the default cup in 0.6 of the time one
         takes, with the same numbers; the relief is on the check's critical path (its 3D workers wait
         for it). The layout and the tooth's normals, which every section reads, are made first.
-        A failure is raised for the first section, in order of z, that fails, as one at a time would."""
+        A failure is raised for the first section, in order of z, that fails, as one at a time would.
+
+        Not a ``cached_property``: on Python 3.11 its lock is shared by every instance, and a first
+        use reached from inside another cached property that the threads also need would wait on
+        itself. This thread waits on a ``SimpleQueue`` (:data:`hdgear.child.Inbox`), which lets Ctrl-C
+        through; a section already running then finishes first (under a second)."""
+        if self._sections is None:
+            self._sections = self._make_sections()
+        return self._sections
+
+    def _make_sections(self) -> list[RelievedSection]:
         from concurrent.futures import ThreadPoolExecutor
 
-        from ..child import usable_cores
+        from ..child import Inbox, usable_cores
         self._geometry(*self._layout)
         threads = min(SECTION_THREADS, usable_cores(), len(self.zs))
         if threads < 2:
             return [self.section(float(z)) for z in self.zs]
         pool = ThreadPoolExecutor(threads, thread_name_prefix="hdgear-relief")
+        done = Inbox()
         try:
-            return list(pool.map(lambda z: self.section(float(z)), self.zs))
-        finally:                                 # on a failure or Ctrl-C the sections not begun are dropped
-            pool.shutdown(wait=True, cancel_futures=True)
+            futures = [pool.submit(self.section, float(z)) for z in self.zs]
+            for f in futures:
+                f.add_done_callback(done.put)
+            for _ in futures:
+                done.get()
+            return [f.result() for f in futures]           # the first failure in order of z raises
+        finally:                                           # on Ctrl-C the sections not begun are dropped
+            pool.shutdown(wait=False, cancel_futures=True)
 
     def tooth_at(self, z: float) -> tuple[np.ndarray, tuple[float, float]]:
         """The relieved tooth at any ``z`` on the face (K, 2) in S1, and (its relief thickness, the
@@ -329,7 +346,6 @@ class Relief:
             if bad[0] == 0:
                 # the swept circular spline covers the whole tip land: keep a stub of it (the relief
                 # cannot clear this section; its check reports what is left as interference)
-                self.short_of = getattr(self, "short_of", set()) | {float(getattr(sw, "z", np.nan))}
                 out.append(float(axis + MIN_TIP * (corner - axis)))
                 continue
             lo, hi = t[bad[0] - 1], t[bad[0]]                    # clear, short

@@ -71,7 +71,7 @@ from ..child import Inbox, child_command, feed, pump
 from ..errors import KernelError
 
 __all__ = ["Intersection3D", "ManifoldCheck", "IntersectionPool", "clean_contour", "MAX_VERTICES",
-           "ruled_sections", "time_bound"]
+           "time_bound"]
 
 _MARGIN = 1.0  # mm the ring extends past the band at each end
 #: The largest pieces of a coned band's intersection are measured at every slice height in their extent;
@@ -329,15 +329,11 @@ class ManifoldCheck:
 
         A coned band (``outline`` (L, N, 3), sections of a cup) with ``teeth`` (the flexspline's tooth
         count, each tooth N/teeth points) is cut to the teeth that can reach the ring
-        (:meth:`reach_windows`); ``teeth=0`` intersects it whole. Its sections that the ruled surface
-        between their neighbours passes through (:func:`ruled_sections`) are left out of its mesh; it is
-        sliced at the heights of all of them.
+        (:meth:`reach_windows`); ``teeth=0`` intersects it whole.
         """
         if np.ndim(outline) == 3:                  # sections of a coned cup (layered_band)
             outline, inner_wall = np.asarray(outline, float), np.asarray(inner_wall, float)
             levels = _levels(outline[..., 2])
-            kept = ruled_sections(outline, inner_wall, AXIAL_SAG * self.tolerance)
-            outline, inner_wall = outline[kept], inner_wall[kept]
             cut = self.tooth_caps(outline, int(teeth), bool(symmetric)) if teeth else None
             band = None
             if cut is not None:
@@ -521,47 +517,6 @@ def _check_sections(pieces) -> None:
         if len(clean_contour(q, where)) != len(q):
             raise KernelError(f"manifold3d: {where} repeats a point; report the design")
     # (every contour passed on its own: the batch's area, summed in another order, was at round-off)
-
-
-#: A coned band's section is left out of its mesh where the ruled surface between the sections kept on
-#: either side passes within this fraction of the tolerance of every one of its points (12.5 nm at the
-#: default 1 µm: a quarter of the 2D polygons' chord sag, interference_tol / 20).
-AXIAL_SAG = 1.0 / 80.0
-
-
-def ruled_sections(outlines: np.ndarray, walls: np.ndarray, sag: float) -> list[int]:
-    """The sections of a coned band (outlines (L, N, 3), walls (L, M, 3)) that its mesh needs: the first,
-    the last, and each one that the ruled surface between the sections kept before it and the one after
-    it would miss by more than ``sag`` at some point of the outline or the wall.
-
-    The band's faces between two sections are ruled: each point moves on the straight line between its
-    positions in the two. A section in between is only needed where the body departs from that line.
-    Each point of every section left out lies within ``sag`` of the line between its positions in the
-    kept sections on either side, taken at its own height (the axial chord error, as ``sag`` bounds the
-    polygons' chords within a section). Sections at the relief's sections and midway between them
-    (:class:`~hdgear.analysis.check.ConedSections`): on the default cup the midway ones depart from the
-    ruled surface by 8 nm and are left out; where the relieved tooth bends between two sections (a
-    relief interpolated by a cubic) they are kept.
-    """
-    L = outlines.shape[0]
-    parts = [(np.ascontiguousarray(P[..., 0]), np.ascontiguousarray(P[..., 1]), np.ascontiguousarray(P[..., 2]))
-             for P in (outlines, walls)]
-    kept = [0]
-    for k in range(1, L - 1):
-        a, b = kept[-1], k + 1
-        if any(_off_ruled(P, a, j, b) > sag * sag for P in parts for j in range(a + 1, b)):
-            kept.append(k)
-    return kept + [L - 1] if L > 1 else kept
-
-
-def _off_ruled(P, a: int, j: int, b: int) -> float:
-    """The largest squared distance of section ``j``'s points from the lines through their positions in
-    sections ``a`` and ``b`` (P: x, y, z, each (L, N)), each taken at the point's own height, mm²."""
-    x, y, z = P
-    u = (z[j] - z[a]) / (z[b] - z[a])
-    dx = x[j] - x[a] - u * (x[b] - x[a])
-    dy = y[j] - y[a] - u * (y[b] - y[a])
-    return float((dx * dx + dy * dy).max())
 
 
 def _levels(z: np.ndarray) -> list[float]:
