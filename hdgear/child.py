@@ -72,6 +72,33 @@ def usable_cores(limit: int | None = None) -> int:
     return n if limit is None else max(1, min(int(limit), n))
 
 
+def thread_map(fn, items, threads: int, name: str = "hdgear") -> list:
+    """``[fn(x) for x in items]``, on up to ``threads`` threads (named ``name``), for work whose time
+    is mostly numpy or shapely with the interpreter lock released.
+
+    The results come in the order of ``items``, and a failure is raised for the first item, in that
+    order, that fails, as one thread would. With fewer than two threads (or items) it runs here. This
+    thread waits on a ``SimpleQueue`` (:data:`Inbox`), which lets Ctrl-C through; the items not begun
+    are then dropped, and one already running finishes on its thread.
+    """
+    items = list(items)
+    threads = min(int(threads), len(items))
+    if threads < 2:
+        return [fn(x) for x in items]
+    from concurrent.futures import ThreadPoolExecutor
+    pool = ThreadPoolExecutor(threads, thread_name_prefix=name)
+    done = Inbox()
+    try:
+        futures = [pool.submit(fn, x) for x in items]
+        for f in futures:
+            f.add_done_callback(done.put)
+        for _ in futures:
+            done.get()
+        return [f.result() for f in futures]
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 def child_command(module: str, *args) -> list[str]:
     """The command line that runs ``module.main(args)`` in a fresh interpreter, as described above."""
     import hdgear

@@ -240,31 +240,17 @@ class Relief:
 
         Not a ``cached_property``: on Python 3.11 its lock is shared by every instance, and a first
         use reached from inside another cached property that the threads also need would wait on
-        itself. This thread waits on a ``SimpleQueue`` (:data:`hdgear.child.Inbox`), which lets Ctrl-C
-        through; a section already running then finishes first (under a second)."""
+        itself. The threads are :func:`hdgear.child.thread_map`'s, whose wait lets Ctrl-C through (a
+        section already running then finishes first, under a second)."""
         if self._sections is None:
             self._sections = self._make_sections()
         return self._sections
 
     def _make_sections(self) -> list[RelievedSection]:
-        from concurrent.futures import ThreadPoolExecutor
-
-        from ..child import Inbox, usable_cores
+        from ..child import thread_map, usable_cores
         self._geometry(*self._layout)
-        threads = min(SECTION_THREADS, usable_cores(), len(self.zs))
-        if threads < 2:
-            return [self.section(float(z)) for z in self.zs]
-        pool = ThreadPoolExecutor(threads, thread_name_prefix="hdgear-relief")
-        done = Inbox()
-        try:
-            futures = [pool.submit(self.section, float(z)) for z in self.zs]
-            for f in futures:
-                f.add_done_callback(done.put)
-            for _ in futures:
-                done.get()
-            return [f.result() for f in futures]           # the first failure in order of z raises
-        finally:                                           # on Ctrl-C the sections not begun are dropped
-            pool.shutdown(wait=False, cancel_futures=True)
+        return thread_map(lambda z: self.section(float(z)), self.zs, min(SECTION_THREADS, usable_cores()),
+                          name="hdgear-relief")
 
     def tooth_at(self, z: float) -> tuple[np.ndarray, tuple[float, float]]:
         """The relieved tooth at any ``z`` on the face (K, 2) in S1, and (its relief thickness, the

@@ -243,11 +243,10 @@ class DeformationField:
         pointwise = all(kin is None or kin.curve.pointwise for kin in self.kinematics)
         if workers < 2 or len(P) < THREADED_POINTS or not pointwise:
             return self._deform(P, theta, tilt)
-        from concurrent.futures import ThreadPoolExecutor
+        from ..child import thread_map
         chunks = np.array_split(P, 4 * workers)
         first = self._deform(chunks[0], theta, tilt)
-        with ThreadPoolExecutor(workers) as pool:
-            rest = list(pool.map(lambda c: self._deform(c, theta, tilt), chunks[1:]))
+        rest = thread_map(lambda c: self._deform(c, theta, tilt), chunks[1:], workers, name="hdgear-deform")
         return np.concatenate([first] + rest)
 
     def _deform(self, points: np.ndarray, theta: float, tilt: bool) -> np.ndarray:
